@@ -1,0 +1,249 @@
+"""Diagnostics as data: the code registry, the :class:`Diagnostic` record and its two renderings.
+
+Passes never print. They append :class:`Diagnostic` values to a :class:`Diagnostics` collector; the driver
+(:mod:`lmobj.compiler.pipeline`) stops at a pass boundary when errors were collected, and the CLI renders
+them with :func:`render_human` (``file:line:col: error[E101]: message``, the source line, a caret
+underline, ``note:`` and ``help:`` lines) or :func:`render_json`.
+
+Every code is declared once, in :data:`CODES`, with a one-line description; ``docs/diagnostics.md``
+documents each with a bad and a fixed example (a test keeps the two in step).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Iterable, Iterator
+
+from .source import Span
+
+
+class Severity(str, Enum):
+    ERROR = "error"
+    WARNING = "warning"
+
+
+#: code -> one-line description. Codes are stable: never renumber, only add.
+CODES: dict[str, str] = {
+    # -- syntax (the parse pass) ------------------------------------------------------------------
+    "E001": "invalid character or token",
+    "E002": "unexpected token",
+    "E003": "unclosed parenthesis",
+    "E004": "unmatched closing parenthesis",
+    "E005": "unexpected end of file",
+    "E006": "unknown instruction",
+    "E007": "relation without SUR",
+    "E008": "clause not allowed in this instruction",
+    "E009": "clause given twice",
+    "E010": "operator needs spaces around it",
+    "E011": "unterminated string",
+    "E012": "malformed number",
+    "E013": "unknown or repeated keyword argument",
+    "E014": "wrong number of components",
+    "E015": "unknown clause or keyword",
+    "E016": "text outside any form",
+    # -- names ------------------------------------------------------------------------------------
+    "E101": "unknown name",
+    "E102": "ambiguous short name",
+    "E103": "name declared twice",
+    "E104": "wrong kind of entity",
+    "E105": "malformed qualified name",
+    # -- relations and who moves (SPEC §3.5) ------------------------------------------------------
+    "E201": "both sides of a relation move",
+    "E202": "neither side of a relation moves",
+    "E203": "both sides of a relation belong to the same solid",
+    "E204": "a frame related to something that is not a frame",
+    "E205": "contact relation between entities that are not both real",
+    "E206": "contact type has no contact primitive",
+    "E207": "situation form not allowed here",
+    # -- holding (flow-sensitive) -----------------------------------------------------------------
+    "E301": "SAISIR while already holding an object",
+    "E302": "LACHER while holding nothing",
+    "E303": "object of SAISIR cannot be inferred",
+    "E304": "grasping a fixed solid",
+    "E305": "named object does not match the situation",
+    "E306": "ASSEMBLER of solids that cannot move together",
+    # -- robot and joints -------------------------------------------------------------------------
+    "E401": "wrong number of joint coordinates",
+    "E402": "joint coordinate outside the joint's limits",
+    "E403": "robot description cannot be used",
+    # -- expressions and variables ----------------------------------------------------------------
+    "E501": "variable used before assignment",
+    "E502": "type mismatch",
+    "E503": "malformed EFFORT condition",
+    "E504": "CORRIGER without SUIVANT or AMPLITUDE",
+    "E505": "variable assigned a value of another type",
+    "E506": "world values must be constants",
+    # -- world files ------------------------------------------------------------------------------
+    "E601": "invalid geometry",
+    "E602": "face polygon not on its plane",
+    "E603": "malformed polyhedron",
+    "E604": "missing or repeated declaration",
+    "E605": "world file cannot be found or read",
+    "E606": "input file cannot be read",
+    # -- program structure ------------------------------------------------------------------------
+    "E701": "INIT-GEO misplaced or repeated",
+    "E702": "instruction after FIN-GEO",
+    "E703": "RESTAURATION-BASE with nothing saved",
+    "E704": "named situation used before its definition or defined twice",
+    # -- warnings ---------------------------------------------------------------------------------
+    "W001": "vector normalised",
+    "W002": "value of VRF-SITUATION unused",
+    "W003": "polyhedron is not convex",
+    "W004": "model restored from a file not written by this program",
+    "W005": "mesh file not found",
+    # -- compiler bugs ----------------------------------------------------------------------------
+    "E999": "internal compiler error",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Label:
+    """A secondary span with a short message (``note`` under a second caret)."""
+
+    span: Span
+    message: str
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostic:
+    severity: Severity
+    code: str
+    message: str
+    span: Span | None
+    labels: tuple[Label, ...] = ()
+    notes: tuple[str, ...] = ()
+    help: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.code not in CODES:
+            raise ValueError(f"undeclared diagnostic code {self.code}")
+
+    @property
+    def is_error(self) -> bool:
+        return self.severity is Severity.ERROR
+
+    def sort_key(self) -> tuple:
+        if self.span is None:
+            return ("", -1, self.code)
+        return (self.span.file.name, self.span.start, self.code, self.message)
+
+
+@dataclass
+class Diagnostics:
+    """Collector passed to every pass."""
+
+    items: list[Diagnostic] = field(default_factory=list)
+
+    def error(self, code: str, message: str, span: Span | None, *, labels: Iterable[Label] = (),
+              notes: Iterable[str] = (), help: str | None = None) -> None:
+        self.items.append(Diagnostic(Severity.ERROR, code, message, span, tuple(labels), tuple(notes), help))
+
+    def warning(self, code: str, message: str, span: Span | None, *, labels: Iterable[Label] = (),
+                notes: Iterable[str] = (), help: str | None = None) -> None:
+        self.items.append(Diagnostic(Severity.WARNING, code, message, span, tuple(labels), tuple(notes), help))
+
+    def extend(self, other: Iterable[Diagnostic]) -> None:
+        self.items.extend(other)
+
+    @property
+    def has_errors(self) -> bool:
+        return any(d.is_error for d in self.items)
+
+    def __iter__(self) -> Iterator[Diagnostic]:
+        return iter(self.items)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def sorted(self) -> list[Diagnostic]:
+        """Deduplicated, in source order."""
+        seen: set[tuple] = set()
+        out = []
+        for d in sorted(self.items, key=Diagnostic.sort_key):
+            key = (d.severity, d.code, d.message, d.span.start if d.span else None,
+                   d.span.file.name if d.span else None)
+            if key not in seen:
+                seen.add(key)
+                out.append(d)
+        return out
+
+
+class LanguageError(Exception):
+    """Raised by helpers deep inside a pass to abandon one construct with a user error.
+
+    The pass catches it at a construct boundary and records :attr:`diagnostic`.
+    """
+
+    def __init__(self, diagnostic: Diagnostic):
+        super().__init__(diagnostic.message)
+        self.diagnostic = diagnostic
+
+
+class InternalError(Exception):
+    """A compiler bug: an invariant that a previous pass should have guaranteed does not hold."""
+
+
+# -- rendering ------------------------------------------------------------------------------------
+
+def _underline(line: str, col_start: int, col_end: int) -> str:
+    # Keep tabs so that the caret lines up under the source line.
+    prefix = "".join("\t" if c == "\t" else " " for c in line[:col_start - 1])
+    return prefix + "^" * max(1, col_end - col_start)
+
+
+def _snippet(span: Span, message: str | None = None) -> list[str]:
+    line, col = span.file.line_col(span.start)
+    end_line, end_col = span.file.line_col(max(span.start, span.end))
+    text = span.file.line_text(line)
+    if end_line != line:
+        end_col = len(text) + 1
+    gutter = str(line)
+    pad = " " * len(gutter)
+    mark = _underline(text, col, max(end_col, col + 1))
+    if message:
+        mark += " " + message
+    return [f"{pad} |", f"{gutter} | {text}", f"{pad} | {mark}"]
+
+
+def render_human(diagnostics: Iterable[Diagnostic]) -> str:
+    """rustc/GCC style; the first line of each diagnostic is ``file:line:col: severity[code]: message``."""
+    out: list[str] = []
+    for d in diagnostics:
+        where = d.span.location() + ": " if d.span else ""
+        out.append(f"{where}{d.severity.value}[{d.code}]: {d.message}")
+        if d.span is not None:
+            out.extend(_snippet(d.span))
+        for label in d.labels:
+            out.append(f"{label.span.location()}: note: {label.message}")
+            out.extend(_snippet(label.span))
+        for note in d.notes:
+            out.append(f"  = note: {note}")
+        if d.help:
+            out.append(f"  = help: {d.help}")
+        out.append("")
+    return "\n".join(out)
+
+
+def _span_json(span: Span) -> dict:
+    line, col = span.file.line_col(span.start)
+    end_line, end_col = span.file.line_col(span.end)
+    return {"file": span.file.name, "line": line, "column": col, "end_line": end_line,
+            "end_column": end_col, "offset": span.start, "length": span.end - span.start}
+
+
+def diagnostic_to_json(d: Diagnostic) -> dict:
+    obj: dict = {"severity": d.severity.value, "code": d.code, "message": d.message}
+    if d.span is not None:
+        obj.update(_span_json(d.span))
+    obj["labels"] = [dict(_span_json(lab.span), message=lab.message) for lab in d.labels]
+    obj["notes"] = list(d.notes)
+    obj["help"] = d.help
+    return obj
+
+
+def render_json(diagnostics: Iterable[Diagnostic]) -> str:
+    """One JSON document: ``{"diagnostics": [...]}``, each with file, line, column, code, message."""
+    return json.dumps({"diagnostics": [diagnostic_to_json(d) for d in diagnostics]},
+                      ensure_ascii=False, indent=2) + "\n"

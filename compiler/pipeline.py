@@ -1,0 +1,143 @@
+"""The driver: runs the passes in order and stops at the first pass boundary with errors.
+
+``check_program(path) -> Result`` parses a program, finds and builds its world, and checks the program
+against it. ``check_world(path)`` does the world half alone. Passes: ``parse`` → ``world`` → ``check``
+(later issues add ``solve``, ``lower`` and the targets); ``stop_after`` names the last one to run.
+
+The world of a program is, in order: ``--world``; the file named by ``(INIT-GEO "…")``, relative to the
+program; ``NAME.lmw`` beside ``NAME.lmo``; the only ``.lmw`` file in the program's folder; otherwise a
+world holding only the default robot.
+
+A bug in a pass never escapes as a traceback: it becomes an ``E999`` diagnostic asking for a report
+(the traceback is printed only when ``LMOBJ_DEBUG=1``).
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import ast
+from .check import TypedProgram, check
+from .diagnostics import Diagnostic, Diagnostics, Severity
+from .parse import parse_program, parse_world
+from .source import SourceFile, Span
+from .world import World, build_world
+
+PASSES = ("parse", "world", "check")
+
+
+@dataclass
+class Result:
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    program: ast.Program | None = None
+    world: World | None = None
+    typed: TypedProgram | None = None
+    world_path: Path | None = None
+    internal_error: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return not any(d.is_error for d in self.diagnostics)
+
+
+def read_source(path: Path, diags: Diagnostics, span: Span | None = None, *, what: str = "file",
+                code: str = "E606") -> SourceFile | None:
+    try:
+        return SourceFile.read(path)
+    except FileNotFoundError:
+        diags.error(code, f"{what} `{path}` not found", span)
+    except IsADirectoryError:
+        diags.error(code, f"{what} `{path}` is a directory", span)
+    except UnicodeDecodeError as e:
+        diags.error(code, f"{what} `{path}` is not UTF-8 text (byte {e.start})", span)
+    except OSError as e:
+        diags.error(code, f"cannot read {what} `{path}`: {e.strerror}", span)
+    return None
+
+
+def _internal(result: Result, diags: Diagnostics, exc: BaseException, where: str) -> Result:
+    frame = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+    loc = f" at {Path(frame.filename).name}:{frame.lineno}" if frame else ""
+    diags.items.append(Diagnostic(Severity.ERROR, "E999", f"internal compiler error while {where}: "
+                                  f"{type(exc).__name__}: {exc}", None,
+                                  notes=(f"raised{loc}",),
+                                  help="this is a bug in lmobj, not in your program: please report it with the "
+                                       "input files (set LMOBJ_DEBUG=1 to see the traceback)"))
+    if os.environ.get("LMOBJ_DEBUG"):
+        traceback.print_exception(exc)
+    result.internal_error = True
+    result.diagnostics = diags.sorted()
+    return result
+
+
+def find_world(program: ast.Program, program_path: Path, override: Path | None,
+               diags: Diagnostics) -> tuple[Path | None, Span | None]:
+    """The world file of a program (see the module docstring) and the span that named it."""
+    if override is not None:
+        return override, None
+    init = next((i for i in program.instructions if isinstance(i, ast.InitGeo)), None)
+    if init is not None and init.path is not None:
+        return program_path.parent / init.path.value, init.path.span
+    same = program_path.with_suffix(".lmw")
+    if same.is_file():
+        return same, None
+    worlds = sorted(program_path.parent.glob("*.lmw"))
+    if len(worlds) == 1:
+        return worlds[0], None
+    return None, None
+
+
+def load_world(path: Path | None, diags: Diagnostics, span: Span | None = None) -> World | None:
+    if path is None:
+        return build_world(None, diags, base_dir=Path.cwd())
+    source = read_source(path, diags, span, what="world file", code="E605")
+    if source is None:
+        return None
+    wf = parse_world(source, diags)
+    if wf is None:
+        return None
+    return build_world(wf, diags, base_dir=path.parent)
+
+
+def check_world(path: Path) -> Result:
+    result = Result()
+    diags = Diagnostics()
+    try:
+        result.world = load_world(path, diags)
+        result.world_path = path
+    except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
+        return _internal(result, diags, e, "building the world")
+    result.diagnostics = diags.sorted()
+    return result
+
+
+def check_program(path: Path, *, world: Path | None = None, stop_after: str = "check") -> Result:
+    result = Result()
+    diags = Diagnostics()
+    stage = "reading the program"
+    try:
+        source = read_source(path, diags, what="program")
+        if source is None:
+            result.diagnostics = diags.sorted()
+            return result
+        stage = "parsing"
+        result.program = parse_program(source, diags)
+        if result.program is None or diags.has_errors or stop_after == "parse":
+            result.diagnostics = diags.sorted()
+            return result
+        stage = "building the world"
+        world_path, span = find_world(result.program, path, world, diags)
+        result.world_path = world_path
+        result.world = load_world(world_path, diags, span)
+        if result.world is None or diags.has_errors or stop_after == "world":
+            result.diagnostics = diags.sorted()
+            return result
+        stage = "checking"
+        result.typed = check(result.program, result.world, diags)
+    except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
+        return _internal(result, diags, e, stage)
+    result.diagnostics = diags.sorted()
+    return result
