@@ -14,6 +14,7 @@ first syntax error is reported.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass
@@ -683,7 +684,8 @@ class _Builder(Transformer):
         return ast.TrueLit(span=self._tspan(c[0]))
 
     def paren(self, c):
-        return c[1]
+        # Parentheses leave no node, but a diagnostic about the expression underlines them too.
+        return dataclasses.replace(c[1], span=self._span(c[0], c[-1]))
 
     def vector(self, c):
         return ast.VectorLit(c[1], c[2], c[3], span=self._span(c[0], c[-1]))

@@ -703,7 +703,8 @@ class _WorldBuilder:
                 raise self._error("E604", "give either POLYGONE or ARETES, not both", d.span)
             polygon = None
             if d.polygon is not None:
-                polygon = self._face_polygon([self.vec(p) for p in d.polygon], point, normal, d.polygon[0].span.to(d.polygon[-1].span))
+                polygon = self._face_polygon([self.vec(p) for p in d.polygon], point, normal,
+                                             [p.span for p in d.polygon])
             f = feature(Kind.FACE, point=point, vector=normal, polygon=polygon)
             if d.edges is not None:
                 self.pending.append(lambda: self._face_from_edges(f, d))
@@ -733,15 +734,17 @@ class _WorldBuilder:
         else:  # pragma: no cover - the grammar has no other declaration
             raise AssertionError(d)
 
-    def _face_polygon(self, pts: list[np.ndarray], point: np.ndarray, normal: np.ndarray, span: Span) -> np.ndarray:
+    def _face_polygon(self, pts: list[np.ndarray], point: np.ndarray, normal: np.ndarray,
+                      spans: list[Span]) -> np.ndarray:
         poly = np.array(pts)
+        span = spans[0].to(spans[-1])
         if len(poly) < 3:
             raise self._error("E601", f"a face polygon needs at least 3 points, found {len(poly)}", span)
         scale = max(1.0, float(np.ptp(poly, axis=0).max()))
         off = np.abs((poly - point) @ normal)
         if off.max() > TOL_MM * scale:
             k = int(off.argmax())
-            raise self._error("E602", f"polygon point {k + 1} is {off[k]:.3g} mm off the face's plane", span,
+            raise self._error("E602", f"polygon point {k + 1} is {off[k]:.3g} mm off the face's plane", spans[k],
                               help="the polygon must lie in the plane through the face's point, normal to its normal")
         n = newell_normal(poly)
         if np.linalg.norm(n) < 1e-9 * scale * scale:
@@ -796,7 +799,7 @@ class _WorldBuilder:
                 raise self._error("E602", "the edges of ARETES do not form a closed loop", d.span)
         if np.linalg.norm(loop[-1] - loop[0]) > 1e-6:
             raise self._error("E602", "the edges of ARETES do not form a closed loop", d.span)
-        poly = self._face_polygon(loop[:-1], f.point, f.vector, d.span)
+        poly = self._face_polygon(loop[:-1], f.point, f.vector, [d.span])
         object.__setattr__(f, "polygon", poly)
 
     def _alias(self, d: ast.WAlias, solid: Solid | None, common: dict) -> None:
@@ -832,7 +835,8 @@ class _WorldBuilder:
             self.diags.items.append(e.diagnostic)
             return
         for c in configs:
-            check_joint_values(c.values, c.value_spans, c.span, desc, self.diags)
+            whole = c.value_spans[0].to(c.value_spans[-1]) if c.value_spans else c.span
+            check_joint_values(c.values, c.value_spans, whole, desc, self.diags)
         if isinstance(init, tuple):
             check_joint_values(init, (robot.initial_config_span,) * len(init), robot.initial_config_span, desc,
                                self.diags)
