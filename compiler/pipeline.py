@@ -102,24 +102,32 @@ def load_world(path: Path | None, diags: Diagnostics, span: Span | None = None) 
     return build_world(wf, diags, base_dir=path.parent)
 
 
-def check_world(path: Path) -> Result:
-    result = Result()
+def check_world(path: Path, *, source: SourceFile | None = None) -> Result:
+    """Parse and build a world file (``source`` instead of reading ``path``, if given)."""
+    result = Result(world_path=path)
     diags = Diagnostics()
     try:
-        result.world = load_world(path, diags)
-        result.world_path = path
+        if source is None:
+            source = read_source(path, diags, what="world file", code="E605")
+        if source is not None:
+            wf = parse_world(source, diags)
+            if wf is not None:
+                result.world = build_world(wf, diags, base_dir=path.parent)
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, "building the world")
     result.diagnostics = diags.sorted()
     return result
 
 
-def check_program(path: Path, *, world: Path | None = None, stop_after: str = "check") -> Result:
+def check_program(path: Path, *, world: Path | None = None, stop_after: str = "check",
+                  source: SourceFile | None = None) -> Result:
+    """Parse a program, build its world and check it (``source`` instead of reading ``path``, if given)."""
     result = Result()
     diags = Diagnostics()
     stage = "reading the program"
     try:
-        source = read_source(path, diags, what="program")
+        if source is None:
+            source = read_source(path, diags, what="program")
         if source is None:
             result.diagnostics = diags.sorted()
             return result

@@ -1,0 +1,124 @@
+"""Fuzzing the front end: whatever the input, no internal error, and every error is a located diagnostic.
+
+Token soups (hypothesis), mutations of every example (delete, insert, swap tokens and parentheses) and
+truncations of every example at every offset go through the whole pipeline (parse, world, check).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from conftest import example_programs, example_worlds
+from lmobj.compiler.pipeline import Result, check_program, check_world
+from lmobj.compiler.source import SourceFile
+
+TOKEN = re.compile(r'"(?:[^"\\\n]|\\.)*"|;[^\n]*|[()]|[^\s()";]+')
+VOCABULARY = [
+    "(", ")", "(", ")", "((", "))", "SUR", "REALISER-S", "RÉALISER-C", "SAISIR", "LACHER", "SUPPRIMER-C",
+    "CORRIGER", "VRF-SITUATION", "ASSEMBLER", "TANTQUE", "FAIRE", "COND", "SINON", "T", "SITUATION", "VIA",
+    "GARDE", "SUIVANT", "MAINTENIR", "EFFORT", "AMPLITUDE", "OUVRIR", "FERMER", "TRANSLATION", "ROTATION",
+    "MAKE-AXE", ":vect", ":axe", ":pt", ":x", "TRANSLAT", "ROT", "TRSF", "COMPOSE", "NON", "ET", "OU", "Fx", "Mz",
+    "INIT-GEO", "FIN-GEO", "SAUVEGARDE-BASE", "RESTAURATION-BASE", "=", "+", "-", "*", "/", ">", "<=", "1", "-2.5",
+    "1e-3", "12abc", "3-2", ".", "...", '"w.lmw"', '"x', "face-F1", "face-B1", "r-robot", "r0", "bloc", "I",
+    "arête-A1", "a.b", "a..b", "SOLIDE", "ROBOT", "BOITE", "CYLINDRE", "POLYEDRE", "FACE", "ARETE", "SOMMET",
+    "PLAN", "DROITE", "POINT", "AXE", "REPERE", "VECTEUR", "CONFIG", "POSE", "FIXE", "DIMENSIONS", "RAYON",
+    "HAUTEUR", "SOMMETS", "FACES", "ALIAS", "POLYGONE", "URDF", "OUTIL", "INCERTITUDE", "\n", "; c\n", "#", "ü",
+    "\t", "0", "(0 0 1)", "(1 0 0 0)",
+]
+
+
+def assert_well_behaved(result: Result) -> None:
+    assert not result.internal_error, [d.message for d in result.diagnostics]
+    assert all(d.code != "E999" for d in result.diagnostics)
+    errors = [d for d in result.diagnostics if d.is_error]
+    assert result.ok == (not errors)
+    for d in result.diagnostics:
+        assert d.span is not None, d
+        line, col = d.span.file.line_col(d.span.start)
+        assert line >= 1 and col >= 1
+        assert d.message
+
+
+def run(text: str, path: Path, world: bool) -> Result:
+    source = SourceFile.from_text(str(path), text)
+    if world:
+        return check_world(path, source=source)
+    return check_program(path, source=source)
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(VOCABULARY), max_size=40), st.booleans())
+def test_token_soup(tokens, world):
+    text = " ".join(tokens)
+    assert_well_behaved(run(text, Path("soup.lmw" if world else "soup.lmo"), world))
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.binary(max_size=200))
+def test_arbitrary_text(data):
+    text = data.decode("utf-8", errors="replace")
+    assert_well_behaved(run(text, Path("bytes.lmo"), False))
+
+
+EXAMPLES = example_programs() + example_worlds()
+
+
+def mutate(tokens: list[str], ops, rng_tokens) -> list[str]:
+    out = list(tokens)
+    for op, i, j, extra in ops:
+        if not out:
+            break
+        i %= len(out)
+        j %= len(out)
+        if op == "delete":
+            del out[i]
+        elif op == "insert":
+            out.insert(i, extra)
+        elif op == "swap":
+            out[i], out[j] = out[j], out[i]
+        elif op == "duplicate":
+            out.insert(i, out[j])
+        elif op == "paren":
+            out.insert(i, "(" if extra == "(" else ")")
+    return out
+
+
+operations = st.lists(st.tuples(st.sampled_from(["delete", "insert", "swap", "duplicate", "paren"]),
+                                st.integers(0, 10_000), st.integers(0, 10_000), st.sampled_from(VOCABULARY)),
+                      min_size=1, max_size=4)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_mutations_of_examples(path):
+    tokens = TOKEN.findall(path.read_text(encoding="utf-8"))
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
+    @given(operations)
+    def check(ops):
+        text = " ".join(mutate(tokens, ops, VOCABULARY))
+        assert_well_behaved(run(text, path, path.suffix == ".lmw"))
+
+    check()
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_truncations_of_examples(path):
+    text = path.read_text(encoding="utf-8")
+    world = path.suffix == ".lmw"
+    full = run(text, path, world)
+    forms = full.program.instructions if not world else ()
+    inside = {i for f in forms for i in range(f.span.start + 1, f.span.end)}
+    for end in range(len(text)):
+        result = run(text[:end], path, world)
+        assert_well_behaved(result)
+        if not world:
+            # A cut inside a form is an error; a cut between forms keeps the first instructions.
+            assert result.ok == (end not in inside)
+            if result.ok:
+                n = len(result.program.instructions)
+                assert result.program.instructions == full.program.instructions[:n]
