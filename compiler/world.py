@@ -35,6 +35,9 @@ from .robot import DEFAULT_URDF, RobotDescription, RobotError, describe_robot, r
 from .source import SourceFile, Span
 
 TOL_MM = 1e-6
+# Phases of the work that waits for every name: edges need their vertices, faces their edges,
+# aliases the finished geometry of what they name.
+_EDGE_ENDS, _FACES_FROM_EDGES, _ALIASES = 0, 1, 2
 DEFAULT_UNCERTAINTY = (1.0, 1.0)  # mm, degrees (SPEC §3.4)
 
 
@@ -277,7 +280,7 @@ class _WorldBuilder:
         self.base_dir = base_dir
         self.entities: list[Entity] = []
         self.scopes: dict[tuple[str, ...], dict[str, Entity]] = {}  # owner path -> local key -> entity
-        self.pending: list = []  # callbacks run once every name is declared
+        self.pending: list = []  # (phase, callback): run once every name is declared, by phase
         self._namespace: Namespace | None = None
 
     # -- names -------------------------------------------------------------------------------------
@@ -411,7 +414,7 @@ class _WorldBuilder:
                     self._declaration(form, None)
             except LanguageError as e:
                 self.diags.items.append(e.diagnostic)
-        for resolve_later in self.pending:
+        for _, resolve_later in sorted(self.pending, key=lambda p: p[0]):
             try:
                 resolve_later()
             except LanguageError as e:
@@ -707,11 +710,11 @@ class _WorldBuilder:
                                              [p.span for p in d.polygon])
             f = feature(Kind.FACE, point=point, vector=normal, polygon=polygon)
             if d.edges is not None:
-                self.pending.append(lambda: self._face_from_edges(f, d))
+                self.pending.append((_FACES_FROM_EDGES, lambda: self._face_from_edges(f, d)))
         elif isinstance(d, ast.WEdge):
             f = Feature(**dict(common, kind=Kind.ARETE))
             self._declare(f)
-            self.pending.append(lambda: self._edge_endpoints(f, d, solid))
+            self.pending.append((_EDGE_ENDS, lambda: self._edge_endpoints(f, d, solid)))
         elif isinstance(d, ast.WVertex):
             feature(Kind.SOMMET, point=self.vec(d.point))
         elif isinstance(d, ast.WPoint):
@@ -730,7 +733,7 @@ class _WorldBuilder:
                 raise self._error("E601", f"vector `{name}` is zero", d.value.span)
             self._declare(Vector(**dict(common, kind=Kind.VECTEUR), value=v))
         elif isinstance(d, ast.WAlias):
-            self.pending.append(lambda: self._alias(d, solid, common))
+            self.pending.append((_ALIASES, lambda: self._alias(d, solid, common)))
         else:  # pragma: no cover - the grammar has no other declaration
             raise AssertionError(d)
 

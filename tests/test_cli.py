@@ -1,0 +1,163 @@
+"""The command line, run as a user runs it: exit codes, output streams, formats, no tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import EXAMPLES, ROOT
+
+ANNEXE = EXAMPLES / "annexe-a" / "simplifie.lmo"
+
+
+def run(*args: str, cwd: Path = ROOT, tool: str = "lmobjc") -> subprocess.CompletedProcess:
+    entry = "lmobjc_main" if tool == "lmobjc" else "lmobj_main"
+    code = f"import sys; from lmobj.compiler.cli import {entry}, _entry; sys.argv[0] = '{tool}'; _entry({entry})"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=120)
+
+
+def test_check_ok():
+    r = run("--check", str(ANNEXE))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith(f"ok: {ANNEXE} (9 instructions, world ")
+    assert r.stderr == ""
+
+
+def test_check_quiet():
+    r = run("--check", "-q", str(ANNEXE))
+    assert (r.returncode, r.stdout, r.stderr) == (0, "", "")
+
+
+def test_errors_exit_1_with_located_diagnostics(tmp_path):
+    bad = tmp_path / "bad.lmo"
+    bad.write_text('(INIT-GEO "w.lmw")\n(REALISER-S (a b))\n(SAISIR (c SRU d))\n', encoding="utf-8")
+    (tmp_path / "w.lmw").write_text("(SOLIDE s)\n", encoding="utf-8")
+    r = run("--check", str(bad))
+    assert r.returncode == 1
+    assert r.stdout == ""
+    lines = r.stderr.splitlines()
+    assert lines[0] == f"{bad}:2:16: error[E007]: missing `SUR` between `a` and `b`"
+    assert f"{bad}:3:12: error[E007]: expected `SUR`, found `SRU`" in lines
+    assert lines[-1] == "2 errors, 0 warnings"
+    assert "Traceback" not in r.stderr
+
+
+def test_human_rendering_shows_source_and_caret(tmp_path):
+    bad = tmp_path / "bad.lmo"
+    bad.write_text("(REALISER-S (r-robot SUR r1) (MAINTENIR (a SUR b)))\n", encoding="utf-8")
+    r = run("--check", str(bad))
+    assert r.stderr.splitlines()[:5] == [
+        f"{bad}:1:30: error[E008]: REALISER-S does not take `MAINTENIR`",
+        "  |",
+        "1 | (REALISER-S (r-robot SUR r1) (MAINTENIR (a SUR b)))",
+        "  |                              ^^^^^^^^^^^^^^^^^^^^^",
+        "  = help: `MAINTENIR` belongs to REALISER-C and SUPPRIMER-C",
+    ]
+
+
+def test_json_diagnostics(tmp_path):
+    bad = tmp_path / "bad.lmo"
+    bad.write_text("(REALISR-S (a SUR b))\n", encoding="utf-8")
+    r = run("--check", "--diagnostics-format", "json", str(bad))
+    assert r.returncode == 1
+    doc = json.loads(r.stdout)
+    (d,) = doc["diagnostics"]
+    assert d["code"] == "E006" and d["severity"] == "error"
+    assert (d["file"], d["line"], d["column"], d["end_line"], d["end_column"]) == (str(bad), 1, 2, 1, 11)
+    assert d["message"] == "unknown instruction `REALISR-S`"
+    assert d["help"] == "did you mean `REALISER-S` or `REALISER-C`?"
+
+
+def test_json_success_is_an_empty_list():
+    r = run("--check", "--diagnostics-format", "json", str(ANNEXE))
+    assert r.returncode == 0
+    assert json.loads(r.stdout) == {"diagnostics": []}
+
+
+def test_explicit_world(tmp_path):
+    prog = tmp_path / "p.lmo"
+    prog.write_text("(SAISIR (r-robot SUR r-prise0))\n", encoding="utf-8")
+    assert run("--check", str(prog)).returncode == 1  # no world: `r-prise0` is unknown
+    r = run("--check", "--world", str(EXAMPLES / "annexe-a" / "annexe-a.lmw"), str(prog))
+    assert r.returncode == 0, r.stderr
+
+
+def test_missing_files_are_input_errors(tmp_path):
+    r = run("--check", str(tmp_path / "absent.lmo"))
+    assert r.returncode == 1
+    assert r.stderr.startswith(f"error[E606]: program `{tmp_path / 'absent.lmo'}` not found")
+    r = run("--check", "--world", str(tmp_path / "absent.lmw"), str(ANNEXE))
+    assert r.returncode == 1 and "error[E605]: world file" in r.stderr
+
+
+def test_binary_garbage_is_an_input_error(tmp_path):
+    junk = tmp_path / "junk.lmo"
+    junk.write_bytes(bytes(range(256)))
+    r = run("--check", str(junk))
+    assert r.returncode == 1
+    assert "E606" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("args", [[], ["--bogus"], ["--check"], ["--diagnostics-format", "xml", "--check", "x.lmo"]])
+def test_usage_errors_exit_2(args):
+    r = run(*args)
+    assert r.returncode == 2
+    assert "usage:" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_without_check_is_a_usage_error():
+    r = run(str(ANNEXE))
+    assert r.returncode == 2 and "--check" in r.stderr
+
+
+def test_version_and_help():
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.startswith("lmobjc ")
+    r = run("--help")
+    assert r.returncode == 0 and "--check" in r.stdout and "--world" in r.stdout
+    r = run("--version", tool="lmobj")
+    assert r.returncode == 0 and r.stdout.startswith("lmobj ")
+
+
+def test_lmobj_check_many_files_programs_and_worlds():
+    files = sorted(str(p) for p in EXAMPLES.glob("*/*.lm[ow]"))
+    r = run("check", *files, tool="lmobj")
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.splitlines()) == len(files)
+
+
+def test_lmobj_check_reports_every_file(tmp_path):
+    good = EXAMPLES / "cube" / "cube.lmo"
+    bad = tmp_path / "bad.lmw"
+    bad.write_text("(SOLIDE a (FACE f (0 0 0) (0 0 0)))\n", encoding="utf-8")
+    r = run("check", str(good), str(bad), tool="lmobj")
+    assert r.returncode == 1
+    assert r.stdout.startswith(f"ok: {good}")
+    assert f"{bad}:1:27: error[E601]: the normal is the zero vector" in r.stderr
+
+
+def test_lmobj_without_command_prints_help():
+    r = run(tool="lmobj")
+    assert r.returncode == 2 and "check" in r.stderr
+
+
+def test_check_does_not_import_the_simulation_stack():
+    code = ("import sys; from lmobj.compiler.cli import lmobjc_main; "
+            f"code = lmobjc_main(['--check', '-q', {str(ANNEXE)!r}]); "
+            "heavy = [m for m in ('pybullet', 'rerun', 'toppra') if m in sys.modules]; "
+            "print(code, heavy)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == "0 []", r.stdout + r.stderr
+
+
+def test_importtime_of_the_check_path():
+    r = subprocess.run([sys.executable, "-X", "importtime", "-c",
+                        f"from lmobj.compiler.cli import lmobjc_main; lmobjc_main(['--check', '-q', {str(ANNEXE)!r}])"],
+                       capture_output=True, text=True, timeout=120)
+    imported = {line.split("|")[-1].strip().split(".")[0] for line in r.stderr.splitlines() if "|" in line}
+    assert not imported & {"pybullet", "rerun", "toppra"}, sorted(imported & {"pybullet", "rerun", "toppra"})
