@@ -31,7 +31,6 @@ CODES: dict[str, str] = {
     "E002": "unexpected token",
     "E003": "unclosed parenthesis",
     "E004": "unmatched closing parenthesis",
-    "E005": "unexpected end of file",
     "E006": "unknown instruction",
     "E007": "relation without SUR",
     "E008": "clause not allowed in this instruction",

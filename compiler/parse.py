@@ -227,8 +227,10 @@ def _explain(e: UnexpectedInput, source: SourceFile, text: str, base: int, start
         _explain_characters(e, source, text, base, diags)
         return
     if isinstance(e, UnexpectedEOF) or (isinstance(e, UnexpectedToken) and e.token.type == "$END"):
+        # Forms reach the parser balanced (the scanner reports E003), so this is a form cut short
+        # inside, e.g. by a stray keyword: name the end of the form.
         end = base + len(text)
-        diags.error("E005", "unexpected end of form", Span(source, end - 1, end))
+        diags.error("E002", "unexpected end of form", Span(source, end - 1, end))
         return
     assert isinstance(e, UnexpectedToken)
     tok = e.token

@@ -1,0 +1,62 @@
+"""docs/diagnostics.md documents every code, and its examples do what it says."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from conftest import ROOT
+from lmobj.compiler.diagnostics import CODES
+from lmobj.compiler.pipeline import check_program, check_world
+
+DOC = (ROOT / "docs" / "diagnostics.md").read_text(encoding="utf-8")
+SECTION = re.compile(r"^### ([EW]\d{3}) — (.+)$", re.M)
+BLOCK = re.compile(r"```(lmo|lmw)\n(.*?)```", re.S)
+
+
+def sections() -> dict[str, str]:
+    heads = list(SECTION.finditer(DOC))
+    return {m.group(1): DOC[m.end():heads[i + 1].start() if i + 1 < len(heads) else len(DOC)]
+            for i, m in enumerate(heads)}
+
+
+def test_every_code_is_documented_once_with_its_description():
+    heads = SECTION.findall(DOC)
+    assert sorted(c for c, _ in heads) == sorted(CODES)
+    for code, title in heads:
+        assert title == CODES[code], code
+
+
+def _examples(body: str):
+    """The first code block after "Bad:" and the first after "Fixed:", as (kind, text)."""
+    def block_after(label: str):
+        if label not in body:
+            return None
+        m = BLOCK.search(body, body.index(label))
+        return m.groups() if m else None
+    return block_after("Bad:"), block_after("Fixed:")
+
+
+def run(kind: str, text: str, tmp_path):
+    world = tmp_path / "monde.lmw"
+    world.write_text(BLOCK.search(DOC[:DOC.index("---")]).group(2), encoding="utf-8")
+    path = tmp_path / ("exemple." + kind)
+    path.write_text(text, encoding="utf-8")
+    if kind == "lmw":
+        return check_world(path)
+    return check_program(path, world=None if "INIT-GEO" in text else world)
+
+
+@pytest.mark.parametrize("code", sorted(CODES))
+def test_bad_and_fixed_examples(code, tmp_path):
+    body = sections()[code]
+    bad, fixed = _examples(body)
+    if bad is None:
+        assert "(No example:" in body, f"{code} has no bad example and does not say why"
+        return
+    result = run(*bad, tmp_path)
+    assert code in [d.code for d in result.diagnostics], (code, [(d.code, d.message) for d in result.diagnostics])
+    assert fixed is not None, f"{code} has no fixed example"
+    result = run(*fixed, tmp_path)
+    assert result.diagnostics == [], (code, [(d.code, d.message) for d in result.diagnostics])
