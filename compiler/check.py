@@ -172,6 +172,11 @@ class _Checker:
         except LanguageError as e:
             self.diags.items.append(e.diagnostic)
             return state
+        except RecursionError:  # the innermost instruction whose nesting exhausts the stack
+            what = f"the assignment to `{ins.target.text}`" if isinstance(ins, ast.Assign) else ast.KEYWORDS[type(ins)]
+            self.diags.error("E017", f"{what} is nested too deeply to check", ins.span,
+                             help="split deeply nested expressions and loops, e.g. into assignments")
+            return state
 
     # -- instructions ------------------------------------------------------------------------------
     def i_InitGeo(self, ins: ast.InitGeo, state: _State) -> _State:

@@ -42,6 +42,7 @@ CODES: dict[str, str] = {
     "E014": "wrong number of components",
     "E015": "unknown clause or keyword",
     "E016": "text outside any form",
+    "E017": "nested too deeply",
     # -- names ------------------------------------------------------------------------------------
     "E101": "unknown name",
     "E102": "ambiguous short name",

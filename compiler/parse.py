@@ -17,12 +17,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
 import lark
 from lark import Token, Transformer
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from lmobj.grammar import (INSTRUCTION_KEYWORDS, build_parser, describe_terminal, is_keyword_terminal,
                            keyword_spelling)
@@ -33,8 +34,6 @@ from .diagnostics import Diagnostics, Label
 from .names import did_you_mean, fold_accents
 from .source import SourceFile, Span
 
-MAX_DEPTH = 48  # parentheses; deeper input is refused before the (recursive) AST builder sees it
-MAX_TREE_DEPTH = 200  # parse-tree levels (long operator chains nest without parentheses)
 
 
 def parse_program(source: SourceFile, diags: Diagnostics) -> ast.Program | None:
@@ -52,50 +51,42 @@ def parse_world(source: SourceFile, diags: Diagnostics) -> ast.WorldFile | None:
 
 
 def _parse(source: SourceFile, diags: Diagnostics, *, whole: str, form: str) -> list | None:
-    parser = build_parser()
     folded = fold_accents(source.text)
     had_errors = diags.has_errors
     try:
-        tree = parser.parse(folded, start=whole)
-    except UnexpectedInput:
-        tree = None
-    if tree is not None and _tree_depth(tree) <= MAX_TREE_DEPTH:
-        items = _build(tree, source, 0, diags)
+        items = _parse_text(folded, whole, source, 0, diags)
         return items if had_errors or not diags.has_errors else None
-    # Error path, or a tree too deep for the recursive builder: form by form.
+    except UnexpectedInput:
+        pass
+    # Error path: form by form, so that every form's first error is reported.
     items = []
     for start, end in _scan_forms(source, folded, diags):
         text = folded[start:end]
         try:
-            tree = parser.parse(text, start=form)
+            items.append(_parse_text(text, form, source, start, diags))
         except UnexpectedInput as e:
             _explain(e, source, text, start, form, diags)
-            continue
-        if _tree_depth(tree) > MAX_TREE_DEPTH:
-            diags.error("E002", "expression nested too deeply", Span(source, start, start + 1),
-                        help="split it into assignments to variables")
-            continue
-        items.append(_build(tree, source, start, diags))
     return items if not diags.has_errors else None
 
 
-def _build(tree: lark.Tree, source: SourceFile, base: int, diags: Diagnostics):
-    try:
-        return _Builder(source, base, diags).transform(tree)
-    except VisitError as e:  # the builder itself raises only on compiler bugs
-        raise e.orig_exc from None
+_lock = threading.Lock()
 
 
-def _tree_depth(tree: lark.Tree) -> int:
-    deepest = 0
-    stack = [(tree, 1)]
-    while stack:
-        node, depth = stack.pop()
-        deepest = max(deepest, depth)
-        for child in node.children:
-            if isinstance(child, lark.Tree):
-                stack.append((child, depth + 1))
-    return deepest
+@lru_cache(maxsize=1)
+def _parser() -> tuple[lark.Lark, _Builder]:
+    builder = _Builder()
+    return build_parser(builder), builder
+
+
+def _parse_text(text: str, start: str, source: SourceFile, offset: int, diags: Diagnostics):
+    """Parse folded ``text`` (which begins at ``offset`` of ``source``) straight into AST nodes."""
+    parser, builder = _parser()
+    with _lock:
+        builder.bind(source, offset, diags)
+        try:
+            return parser.parse(text, start=start)
+        finally:
+            builder.bind(None, 0, None)
 
 
 # == splitting into forms ==========================================================================
@@ -164,23 +155,6 @@ def _scan_forms(source: SourceFile, folded: str, diags: Diagnostics) -> list[tup
                 stray(top_text_start, i)
                 form_start = i
             stack.append(i)
-            if len(stack) > MAX_DEPTH:
-                diags.error("E002", f"parentheses nested more than {MAX_DEPTH} deep", Span(source, i, i + 1))
-                # Skip this form entirely.
-                depth = 0
-                j = form_start
-                while j < n:
-                    if text[j] == "(":
-                        depth += 1
-                    elif text[j] == ")":
-                        depth -= 1
-                        if depth == 0:
-                            break
-                    j += 1
-                stack.clear()
-                form_start = None
-                pos = top_text_start = j + 1
-                continue
             pos = i + 1
             continue
         # c == ")"
@@ -327,12 +301,12 @@ def _example_index(start: str) -> dict[tuple[int, frozenset[str]], Explanation]:
     snippet match only at the nesting depth it was written at; the state alone is what identifies the
     mistake.
     """
-    parser = build_parser()
+    scratch = SourceFile.from_text("<snippet>", "")
     index: dict[tuple[int, frozenset[str]], Explanation] = {}
     for explanation, snippets in EXAMPLES.get(start, ()):
         for snippet in snippets:
             try:
-                parser.parse(snippet, start=start)
+                _parse_text(snippet, start, scratch, 0, Diagnostics())
             except UnexpectedToken as ut:
                 index.setdefault((ut.state.position, frozenset(ut.accepts or ut.expected)), explanation)
             except UnexpectedInput:
@@ -404,12 +378,16 @@ class _Arg:
 
 
 class _Builder(Transformer):
-    """Lark tree (of accent-folded text) -> AST, with names spelled as in the original text."""
+    """Builds AST nodes while Lark parses (an inline transformer) accent-folded text; names are spelled
+    as in the original text. :meth:`bind` gives it the file, offset and collector of one parse."""
 
-    def __init__(self, source: SourceFile, base: int, diags: Diagnostics):
+    def __init__(self):
         super().__init__(visit_tokens=False)
+        self.bind(None, 0, None)
+
+    def bind(self, source: SourceFile | None, offset: int, diags: Diagnostics | None) -> None:
         self.source = source
-        self.offset = base
+        self.offset = offset
         self.diags = diags
 
     # -- helpers -----------------------------------------------------------------------------------

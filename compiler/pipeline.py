@@ -145,6 +145,9 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
             return result
         stage = "checking"
         result.typed = check(result.program, result.world, diags)
+    except RecursionError:
+        diags.error("E017", f"the input is nested too deeply ({stage})", Span(source, 0, min(1, len(source.text))),
+                    help="split deeply nested expressions and loops")
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, stage)
     result.diagnostics = diags.sorted()

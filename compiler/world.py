@@ -414,6 +414,9 @@ class _WorldBuilder:
                     self._declaration(form, None)
             except LanguageError as e:
                 self.diags.items.append(e.diagnostic)
+            except RecursionError:
+                self.diags.error("E017", "declaration nested too deeply", form.span,
+                                 help="world values are numbers and vectors; simplify the expression")
         for _, resolve_later in sorted(self.pending, key=lambda p: p[0]):
             try:
                 resolve_later()

@@ -1,8 +1,9 @@
 """The LM-OBJ grammar (``lmobj.lark``) and the Lark parser built from it.
 
-``build_parser()`` returns one LALR parser with a contextual lexer for all four start symbols:
+``build_parser(transformer)`` returns an LALR parser with a contextual lexer for all four start symbols:
 ``program`` and ``world`` (whole files), ``instruction`` and ``world_form`` (one top-level form, used to
-keep going after a syntax error). The parser reads *accent-folded* text (see
+keep going after a syntax error); with a transformer it builds its result while parsing (Lark's inline
+transformer), without one it builds Lark trees. The parser reads *accent-folded* text (see
 :func:`lmobj.compiler.names.fold_accents`), which makes every keyword accent-insensitive.
 
 :mod:`.syntax_errors` holds the table of typical malformed snippets that give syntax errors their
@@ -11,7 +12,6 @@ specific messages.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from importlib import resources
 
 import lark
@@ -23,15 +23,16 @@ def grammar_text() -> str:
     return resources.files(__name__).joinpath("lmobj.lark").read_text(encoding="utf-8")
 
 
-@lru_cache(maxsize=1)
-def build_parser() -> lark.Lark:
-    """The shared parser. Lark caches the built tables on disk between processes (``cache=True``)."""
+def build_parser(transformer: lark.Transformer | None = None) -> lark.Lark:
+    """A new parser. Lark caches the built tables on disk between processes (``cache=True``); every
+    parser of this grammar has the same LALR states."""
     return lark.Lark(
         grammar_text(),
         parser="lalr",
         lexer="contextual",
         keep_all_tokens=True,
         start=list(START_SYMBOLS),
+        transformer=transformer,
         cache=True,
     )
 

@@ -122,3 +122,19 @@ def test_truncations_of_examples(path):
             if result.ok:
                 n = len(result.program.instructions)
                 assert result.program.instructions == full.program.instructions[:n]
+
+
+def test_parentheses_around_an_atom_leave_no_depth():
+    result = run("(X = " + "(" * 3000 + "1" + ")" * 3000 + ")", Path("deep.lmo"), False)
+    assert result.ok
+
+
+@pytest.mark.parametrize("text", [
+    "(X = " + "(NON " * 3000 + "T" + ")" * 3000 + ")",
+    "(X = " + " + ".join(["1"] * 5000) + ")",
+    "(TANTQUE T FAIRE " * 400 + "(X = 1)" + ")" * 400,
+], ids=["not-chain", "plus-chain", "loops"])
+def test_deep_nesting_is_a_diagnostic(text):
+    result = run(text, Path("deep.lmo"), False)
+    assert_well_behaved(result)
+    assert "E017" in [d.code for d in result.diagnostics]
