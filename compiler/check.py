@@ -153,8 +153,9 @@ class _Checker:
                 self.diags.error("E702", f"{ast.KEYWORDS[type(top[i + 1])]} after FIN-GEO", top[i + 1].span,
                                  labels=[Label(ins.span, "the session ends here")],
                                  help="FIN-GEO ends the session: it must be the last instruction")
+        top_ids = {id(i) for i in top}
         for ins in ast.walk_instructions(top):
-            if ins not in top and isinstance(ins, (ast.InitGeo, ast.FinGeo)):
+            if id(ins) not in top_ids and isinstance(ins, (ast.InitGeo, ast.FinGeo)):
                 self.diags.error("E701" if isinstance(ins, ast.InitGeo) else "E702",
                                  f"{ast.KEYWORDS[type(ins)]} must be at the top level of the program", ins.span)
         start = _State(frozenset({_Possibility()}), frozenset())

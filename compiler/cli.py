@@ -107,5 +107,5 @@ def _entry(main) -> None:
     sys.exit(code)
 
 
-if __name__ == "__main__":  # pragma: no cover
+if __name__ == "__main__":  # `python -m lmobj.compiler.cli` is lmobjc
     _entry(lmobjc_main)

@@ -12,6 +12,7 @@ import bisect
 import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,9 +64,8 @@ class SourceFile:
         return len(self._starts())
 
 
-@dataclass(frozen=True, slots=True)
-class Span:
-    """Characters ``[start, end)`` of ``file``."""
+class Span(NamedTuple):
+    """Characters ``[start, end)`` of ``file`` (a named tuple: spans are made for every token)."""
 
     file: SourceFile
     start: int

@@ -60,3 +60,23 @@ def test_bad_and_fixed_examples(code, tmp_path):
     assert fixed is not None, f"{code} has no fixed example"
     result = run(*fixed, tmp_path)
     assert result.diagnostics == [], (code, [(d.code, d.message) for d in result.diagnostics])
+
+
+LISP = re.compile(r"```lisp\n(.*?)```", re.S)
+
+
+@pytest.mark.parametrize("doc", ["language.md", "world.md"])
+def test_reference_examples_parse(doc):
+    from lmobj.compiler.diagnostics import Diagnostics, render_human
+    from lmobj.compiler.parse import parse_program, parse_world
+    from lmobj.compiler.source import SourceFile
+
+    blocks = LISP.findall((ROOT / "docs" / doc).read_text(encoding="utf-8"))
+    assert blocks
+    for text in blocks:
+        if "…" in text:
+            continue
+        diags = Diagnostics()
+        parse = parse_world if doc == "world.md" else parse_program
+        parse(SourceFile.from_text(doc, text), diags)
+        assert not diags.has_errors, render_human(diags.sorted()) + text

@@ -1,0 +1,127 @@
+"""Front-end benchmark: parse + check throughput, and whole-process `lmobjc --check` time.
+
+    python benchmarks/frontend.py [--instructions 10000] [--repeat 5] [--runs 15]
+
+1. Throughput, in process (after import and a warm-up): a generated program of about 10,000
+   instructions is parsed and checked against examples/annexe-a/annexe-a.lmw; median of --repeat runs.
+   Two mixes: `annexe-a` repeats the body of the planned Annexe A program (long contact instructions,
+   about 21 tokens each); `all-forms` cycles through every instruction form of the language.
+2. Whole process: `lmobjc --check -q examples/annexe-a/simplifie.lmo` against `python -c pass`, run
+   alternately --runs times each in this one run; medians, and the same with the URDF cache off
+   (LMOBJ_NO_CACHE=1, so yourdfpy is imported).
+
+Prints a Markdown table for docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+WORLD = ROOT / "examples" / "annexe-a" / "annexe-a.lmw"
+
+ALL_FORMS = """\
+(SITUATION s{i} (face-F1 SUR face-B1))
+(REALISER-S (r-robot SUR r0) (VIA (c0 c1)))
+(SAISIR (r-robot SUR r-prise0))
+(REALISER-S (r-robot SUR r1))
+(REALISER-C (point-P1 SUR face-B1) (SUIVANT (translation :vect vecteur-V1)))
+(REALISER-C s{i} (MAINTENIR (point-P1 SUR face-B1)) (EFFORT ((Fz > 15))))
+(I = 2.0)
+(TANTQUE (NON (VRF-SITUATION s{i})) FAIRE
+  (COND ((VRF-SITUATION (face-F2 SUR face-B2))
+         (CORRIGER (face-F1 SUR face-B1) (SUIVANT (Fx Fy 0)) (AMPLITUDE I / 2))
+         (I = I / 2))
+        (SINON (I = 0))))
+(SUPPRIMER-C (face-F1 SUR face-B1) (SUIVANT (0 0 1)))
+(REALISER-S (r-robot (TRANSLAT (0 0 -1) 20)))
+(LACHER (r-robot SUR r3))
+(REALISER-S (0 30 100 0 50 0))
+"""
+
+
+def annexe_a_mix(n: int) -> str:
+    src = (ROOT / "examples" / "annexe-a" / "planifie.lmo").read_text(encoding="utf-8")
+    body = src[src.index("(REALISER-S (r-robot SUR r0)"):src.index("(FIN-GEO)")]
+    per = len(re.findall(r"^\(", body, re.M))
+    return '(INIT-GEO "annexe-a.lmw")\n' + body * (n // per)
+
+
+def all_forms_mix(n: int) -> str:
+    per = 15  # instructions per block, nested ones included
+    return '(INIT-GEO "annexe-a.lmw")\n' + "".join(ALL_FORMS.format(i=i) for i in range(n // per))
+
+
+def throughput(text: str, repeat: int) -> dict:
+    from lmobj.compiler import ast
+    from lmobj.compiler.check import check
+    from lmobj.compiler.diagnostics import Diagnostics
+    from lmobj.compiler.parse import parse_program
+    from lmobj.compiler.pipeline import load_world
+    from lmobj.compiler.source import SourceFile
+
+    source = SourceFile.from_text(str(WORLD.parent / "generated.lmo"), text)
+    world = load_world(WORLD, Diagnostics())
+    parse_times, check_times = [], []
+    for _ in range(repeat + 1):  # the first run warms caches and is dropped
+        diags = Diagnostics()
+        t0 = time.perf_counter()
+        program = parse_program(source, diags)
+        t1 = time.perf_counter()
+        check(program, world, diags)
+        t2 = time.perf_counter()
+        assert not diags.has_errors, [d.message for d in diags.sorted()[:3]]
+        parse_times.append(t1 - t0)
+        check_times.append(t2 - t1)
+    n = sum(1 for _ in ast.walk_instructions(program.instructions))
+    tokens = len(re.findall(r'"(?:[^"\\\n]|\\.)*"|[()]|[^\s()";]+', re.sub(r";[^\n]*", "", text)))
+    p, c = statistics.median(parse_times[1:]), statistics.median(check_times[1:])
+    return {"instructions": n, "tokens": tokens, "parse": p, "check": c, "rate": n / (p + c)}
+
+
+def whole_process(runs: int) -> dict:
+    example = str(ROOT / "examples" / "annexe-a" / "simplifie.lmo")
+    commands = {
+        "python -c pass": ([sys.executable, "-c", "pass"], {}),
+        "lmobjc --check (URDF cache warm)": ([sys.executable, "-m", "lmobj.compiler.cli", "--check", "-q", example], {}),
+        "lmobjc --check (URDF cache off)": ([sys.executable, "-m", "lmobj.compiler.cli", "--check", "-q", example],
+                                            {"LMOBJ_NO_CACHE": "1"}),
+    }
+    times: dict[str, list[float]] = {k: [] for k in commands}
+    subprocess.run(commands["lmobjc --check (URDF cache warm)"][0], check=True)  # fill the caches
+    for _ in range(runs):
+        for name, (cmd, env) in commands.items():
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, env={**os.environ, **env})
+            times[name].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--instructions", type=int, default=10_000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--runs", type=int, default=15)
+    args = ap.parse_args()
+    print("| mix | instructions | tokens/instr | parse (s) | check (s) | instructions/s |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, make in (("annexe-a", annexe_a_mix), ("all-forms", all_forms_mix)):
+        r = throughput(make(args.instructions), args.repeat)
+        print(f"| {name} | {r['instructions']} | {r['tokens'] / r['instructions']:.1f} | {r['parse']:.3f} | "
+              f"{r['check']:.3f} | {r['rate']:,.0f} |")
+    print()
+    print("| command | median wall time (s) |")
+    print("|---|---:|")
+    for name, t in whole_process(args.runs).items():
+        print(f"| {name} | {t:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
