@@ -122,6 +122,8 @@ class _Checker:
         self.situations: dict[str, ast.SituationDef] = {}
         self.var_types: dict[str, tuple[Type, ast.Name]] = {}
         self.grasped: dict = {}
+        self._quiet = False  # inside the silent fixpoint run of a loop
+        self._loop_heads: dict = {}  # (id of a TANTQUE, entry state) -> state at its head
         self.assigned_anywhere = {i.target.key: i.target for i in ast.walk_instructions(program.instructions)
                                   if isinstance(i, ast.Assign)}
         self.defined_anywhere = {i.name.key: i for i in ast.walk_instructions(program.instructions)
@@ -129,12 +131,12 @@ class _Checker:
 
     @contextmanager
     def silent(self) -> Iterator[None]:
-        saved = self.diags
-        self.diags = Diagnostics()
+        saved, quiet = self.diags, self._quiet
+        self.diags, self._quiet = Diagnostics(), True
         try:
             yield
         finally:
-            self.diags = saved
+            self.diags, self._quiet = saved, quiet
 
     # -- program structure -------------------------------------------------------------------------
     def run(self) -> None:
@@ -363,17 +365,24 @@ class _Checker:
         return state.map(merge)
 
     def i_TantQue(self, ins: ast.TantQue, state: _State) -> _State:
-        entry = state
-        with self.silent():
-            for _ in range(32):
-                self.expect(ins.condition, Type.BOOL, entry, "the TANTQUE condition")
-                out = self.block(ins.body, entry)
-                joined = entry.join(out)
-                if joined == entry:
-                    break
-                entry = joined
-        self.expect(ins.condition, Type.BOOL, entry, "the TANTQUE condition")
-        self.block(ins.body, entry)
+        # The state at the loop head: the fixpoint of running the body from it (the body may run any
+        # number of times). It is computed silently, memoised, and the body is then checked once from it,
+        # with reporting; loops nested in a silent run skip that last run, so nesting stays linear.
+        key = (id(ins), state)
+        entry = self._loop_heads.get(key)
+        if entry is None:
+            entry = state
+            with self.silent():
+                for _ in range(32):
+                    self.expect(ins.condition, Type.BOOL, entry, "the TANTQUE condition")
+                    joined = entry.join(self.block(ins.body, entry))
+                    if joined == entry:
+                        break
+                    entry = joined
+            self._loop_heads[key] = entry
+        if not self._quiet:
+            self.expect(ins.condition, Type.BOOL, entry, "the TANTQUE condition")
+            self.block(ins.body, entry)
         return entry
 
     def i_Cond(self, ins: ast.Cond, state: _State) -> _State:

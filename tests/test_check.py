@@ -153,3 +153,22 @@ def test_typed_program_records_resolutions():
 ])
 def test_expression_type_errors(text):
     assert codes(text) == ["E502"]
+
+
+def test_nested_loops_are_analysed_in_linear_work(monkeypatch):
+    from lmobj.compiler import check as check_module
+
+    calls = 0
+    original = check_module._Checker.block
+
+    def counting(self, instructions, state):
+        nonlocal calls
+        calls += 1
+        return original(self, instructions, state)
+
+    monkeypatch.setattr(check_module._Checker, "block", counting)
+    depth = 30
+    text = "(I = 1)" + "(TANTQUE (I > 0) FAIRE (SAISIR (r-robot SUR r-prise)) (LACHER (r-robot SUR r1)) " * depth + \
+        "(I = 0)" + ")" * depth
+    assert codes(text) == []
+    assert calls < 20 * depth  # without memoised loop heads it grows like 2 ** depth

@@ -138,3 +138,32 @@ def test_deep_nesting_is_a_diagnostic(text):
     result = run(text, Path("deep.lmo"), False)
     assert_well_behaved(result)
     assert "E017" in [d.code for d in result.diagnostics]
+
+
+def test_cli_on_mutated_examples(tmp_path):
+    """The real command on a sample of broken inputs: exit 0 or 1, never a traceback, and every
+    diagnostic's first line is `file:line:col: severity[code]: message`."""
+    import random
+    import subprocess
+    import sys
+
+    rng = random.Random(0)
+    head = re.compile(r"^(?P<file>[^\s:][^:]*):(\d+):(\d+): (error|warning)\[[EW]\d{3}\]: .+$")
+    for k in range(24):
+        path = EXAMPLES[k % len(EXAMPLES)]
+        tokens = TOKEN.findall(path.read_text(encoding="utf-8"))
+        ops = [(rng.choice(["delete", "insert", "swap", "paren"]), rng.randrange(10_000), rng.randrange(10_000),
+                rng.choice(VOCABULARY)) for _ in range(rng.randint(1, 3))]
+        case = tmp_path / f"case{k}{path.suffix}"
+        case.write_text(" ".join(mutate(tokens, ops, VOCABULARY)), encoding="utf-8")
+        r = subprocess.run([sys.executable, "-m", "lmobj.compiler.cli", "--check", "--world",
+                            str(path.parent / (path.parent.name + ".lmw")), str(case)],
+                           capture_output=True, text=True, cwd=path.parent, timeout=120)
+        assert r.returncode in (0, 1), r.stderr
+        assert "Traceback" not in r.stderr + r.stdout
+        firsts = [line for line in r.stderr.splitlines() if "error[" in line or "warning[" in line]
+        if r.returncode == 1:
+            assert firsts, r.stderr
+        for line in firsts:
+            if ": note:" not in line:
+                assert head.match(line), line
