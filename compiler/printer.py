@@ -214,23 +214,20 @@ def _declaration(d: ast.Declaration) -> str:
         if d.edges is not None:
             out += " (ARETES " + " ".join(e.text for e in d.edges) + ")"
         return out + ")"
-    if isinstance(d, ast.WEdge):
-        return f"(ARETE {n} {atom(d.a)} {atom(d.b)})"
-    if isinstance(d, ast.WVertex):
-        return f"(SOMMET {n} {atom(d.point)})"
-    if isinstance(d, ast.WPlane):
-        return f"(PLAN {n} {atom(d.point)} {atom(d.normal)})"
-    if isinstance(d, ast.WLine):
-        return f"(DROITE {n} {atom(d.point)} {atom(d.direction)})"
-    if isinstance(d, ast.WPoint):
-        return f"(POINT {n} {atom(d.point)})"
-    if isinstance(d, ast.WAxis):
-        return f"(AXE {n} {atom(d.point)} {atom(d.direction)})"
     if isinstance(d, ast.WFrame):
         return f"(REPERE {n} {_pose(d.pose)})"
-    if isinstance(d, ast.WVector):
-        return f"(VECTEUR {n} {atom(d.value)})"
-    return f"(ALIAS {n} {d.target.text})"
+    if isinstance(d, ast.WAlias):
+        return f"(ALIAS {n} {d.target.text})"
+    keyword, fields = _SIMPLE_DECLARATIONS[type(d)]
+    return f"({keyword} {n} " + " ".join(atom(getattr(d, f)) for f in fields) + ")"
+
+
+#: declarations written `(KEYWORD name value…)`
+_SIMPLE_DECLARATIONS = {
+    ast.WEdge: ("ARETE", ("a", "b")), ast.WVertex: ("SOMMET", ("point",)), ast.WPoint: ("POINT", ("point",)),
+    ast.WPlane: ("PLAN", ("point", "normal")), ast.WLine: ("DROITE", ("point", "direction")),
+    ast.WAxis: ("AXE", ("point", "direction")), ast.WVector: ("VECTEUR", ("value",)),
+}
 
 
 def _component_item(i) -> str:
