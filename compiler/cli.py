@@ -16,6 +16,7 @@ from typing import Sequence
 
 from .diagnostics import Diagnostic, render_human, render_json
 from .pipeline import PASSES, Result, check_program, check_world
+from .solve import METHODS
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
@@ -80,7 +81,7 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
 
 
 def lmobj_main(argv: Sequence[str] | None = None) -> int:
-    parser = _Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds.")
+    parser = _Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds, solve situations.")
     parser.add_argument("--version", action="version", version=f"lmobj {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     p_check = sub.add_parser("check", help="parse and type-check programs (.lmo) and worlds (.lmw)",
@@ -89,12 +90,45 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     p_check.add_argument("--world", type=Path, metavar="W.lmw", help="the world file of the programs")
     p_check.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
     p_check.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p_solve = sub.add_parser("solve", help="solve a situation against a world: the motion of its mover",
+                             description="Solve a geometric situation against a world (SPEC §4): print the mover's "
+                                         "motion, each relation's residual, the degrees of freedom left.")
+    p_solve.add_argument("situation", help="e.g. '((face-F1 SUR face-B1) (face-F2 SUR face-B2))'")
+    p_solve.add_argument("--world", type=Path, metavar="W.lmw", required=True)
+    p_solve.add_argument("--mover", metavar="SOLID", help="the solid that moves (default: the robot's tool if "
+                         "the situation names its features, else the only movable solid it names)")
+    p_solve.add_argument("--solver", choices=METHODS, default="auto")
+    p_solve.add_argument("--json", action="store_true", help="print JSON")
+    p_solve.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    if args.command == "solve":
+        return _solve(args)
     results = [(f, _check_file(f, args.world, "check")) for f in args.files]
     return _report(results, args.diagnostics_format, args.quiet)
+
+
+def _solve(args) -> int:
+    import json
+
+    from .solve_command import solve_situation
+
+    outcome = solve_situation(args.world, args.situation, mover=args.mover, method=args.solver)
+    if outcome.diagnostics:
+        if args.diagnostics_format == "json" and not args.json:
+            sys.stdout.write(render_json(outcome.diagnostics))
+        else:
+            sys.stderr.write(render_human(outcome.diagnostics))
+    if outcome.internal_error:
+        return EXIT_INTERNAL
+    if outcome.result is not None:
+        if args.json:
+            sys.stdout.write(json.dumps(outcome.result, indent=2, ensure_ascii=False) + "\n")
+        else:
+            sys.stdout.write(outcome.text)
+    return EXIT_OK if outcome.ok else EXIT_INPUT
 
 
 def _entry(main) -> None:

@@ -87,6 +87,9 @@ CODES: dict[str, str] = {
     "E702": "instruction after FIN-GEO",
     "E703": "RESTAURATION-BASE with nothing saved",
     "E704": "named situation used before its definition or defined twice",
+    # -- solving (SPEC §4) -------------------------------------------------------------------------
+    "E801": "inconsistent situation",
+    "E802": "the chosen solver method finds no solution",
     # -- warnings ---------------------------------------------------------------------------------
     "W001": "vector normalised",
     "W002": "value of VRF-SITUATION unused",

@@ -119,3 +119,117 @@ def newell_normal(polygon: np.ndarray) -> np.ndarray:
         np.sum((p[:, 2] - q[:, 2]) * (p[:, 0] + q[:, 0])),
         np.sum((p[:, 0] - q[:, 0]) * (p[:, 1] + q[:, 1])),
     ])
+
+
+# -- points, lines and planes ----------------------------------------------------------------------
+# Lines are (point, unit direction), planes (point, unit normal), all arrays of shape (3,) in mm.
+
+def angle_between(a, b) -> float:
+    """Angle in [0, π] between two vectors, accurate near 0 and π (atan2 of |a×b| and a·b)."""
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
+
+
+def perpendicular(v) -> np.ndarray:
+    """A unit vector orthogonal to ``v``, chosen deterministically: ``v × e_k`` for the world axis
+    ``e_k`` least aligned with ``v`` (the first such axis on ties)."""
+    v = normalize(v)
+    k = int(np.argmin(np.abs(v)))
+    return normalize(np.cross(v, np.eye(3)[k]))
+
+
+def rotation_between(a, b, *, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray, float]:
+    """The smallest rotation turning unit ``a`` onto unit ``b``: (R, unit axis, angle in rad).
+
+    The axis is ``a × b``; for ``a = b`` it is ``perpendicular(a)`` with angle 0, and for ``a = -b``
+    (a half turn, no smallest axis) ``perpendicular(a)`` with angle π.
+    """
+    axis = np.cross(a, b)
+    n = float(np.linalg.norm(axis))
+    if n <= eps:
+        axis = perpendicular(a)
+        if float(np.dot(a, b)) > 0:
+            return np.eye(3), axis, 0.0
+        return axis_angle_to_matrix(axis, np.pi), axis, float(np.pi)
+    axis = axis / n
+    angle = float(np.arctan2(n, np.dot(a, b)))
+    return axis_angle_to_matrix(axis, angle), axis, angle
+
+
+def reject(v, d) -> np.ndarray:
+    """The part of ``v`` orthogonal to unit ``d``."""
+    return v - np.dot(v, d) * d
+
+
+def point_line_distance(p, line_point, line_dir) -> float:
+    return float(np.linalg.norm(reject(p - line_point, line_dir)))
+
+
+def project_on_line(p, line_point, line_dir) -> np.ndarray:
+    return line_point + np.dot(p - line_point, line_dir) * line_dir
+
+
+def common_perpendicular_feet(p1, v1, p2, v2, *, eps: float = 1e-12):
+    """Feet (K1 on line 1, K2 on line 2) of the common perpendicular of two non-parallel lines;
+    ``None`` for parallel lines. For intersecting lines K1 = K2 is the intersection."""
+    b = float(np.dot(v1, v2))
+    denom = 1.0 - b * b
+    if denom <= eps:
+        return None
+    w = p1 - p2
+    d, e = float(np.dot(v1, w)), float(np.dot(v2, w))
+    s = (b * e - d) / denom
+    u = (e - b * d) / denom
+    return p1 + s * v1, p2 + u * v2
+
+
+def line_plane_intersection(p, v, q, n, *, eps: float = 1e-12):
+    """Where line (p, v) meets plane (q, n); ``None`` when they are parallel."""
+    s = float(np.dot(v, n))
+    if abs(s) <= eps:
+        return None
+    return p + (float(np.dot(q - p, n)) / s) * v
+
+
+def plane_plane_line(p1, n1, p2, n2, *, eps: float = 1e-12):
+    """The intersection line (point, unit direction) of two planes; ``None`` when parallel. The point
+    is the one nearest to ``p1``."""
+    d = np.cross(n1, n2)
+    nd = float(np.linalg.norm(d))
+    if nd <= eps:
+        return None
+    d = d / nd
+    # Nearest point to p1 on both planes: p1 + a n1 + b n2 with the two plane equations.
+    c = float(np.dot(n1, n2))
+    h1, h2 = 0.0, float(np.dot(n2, p2 - p1))
+    det = 1.0 - c * c
+    a = (h1 - c * h2) / det
+    b = (h2 - c * h1) / det
+    return p1 + a * n1 + b * n2, d
+
+
+def clamp_to_segment(x, a, b) -> np.ndarray:
+    """The point of segment [a, b] nearest to ``x``."""
+    ab = b - a
+    s = float(np.dot(x - a, ab)) / float(np.dot(ab, ab))
+    return a + min(1.0, max(0.0, s)) * ab
+
+
+def nearest_point_to_line_in_plane(polygon, line_point, line_dir, plane_normal, fallback) -> np.ndarray:
+    """The point of a planar polygon (k, 3) nearest to a line lying in the polygon's plane. When the
+    line crosses the polygon every crossing point is nearest; ``fallback`` projected on the line is
+    returned then (any point of the line gives the same rotation about it)."""
+    m = np.cross(plane_normal, line_dir)  # in the plane, normal to the line
+    sd = (np.asarray(polygon) - line_point) @ m
+    if sd.min() <= 0.0 <= sd.max():
+        return project_on_line(fallback, line_point, line_dir)
+    return np.asarray(polygon)[int(np.argmin(np.abs(sd)))]
+
+
+def nearest_point_of_disk_to_line(centre, radius, line_point, line_dir, plane_normal) -> np.ndarray:
+    """The point of a disk nearest to a line in the disk's plane (the foot of the centre if the line
+    crosses the disk)."""
+    m = np.cross(plane_normal, line_dir)
+    sd = float(np.dot(centre - line_point, m))
+    if abs(sd) <= radius:
+        return project_on_line(centre, line_point, line_dir)
+    return centre - np.sign(sd) * radius * m

@@ -50,6 +50,16 @@ def parse_world(source: SourceFile, diags: Diagnostics) -> ast.WorldFile | None:
     return ast.WorldFile(tuple(items), span=Span(source, 0, len(source.text)), source=source)
 
 
+def parse_situation(source: SourceFile, diags: Diagnostics):
+    """One situation, as `lmobj solve` takes it on its command line."""
+    folded = fold_accents(source.text)
+    try:
+        return _parse_text(folded, "situation", source, 0, diags)
+    except UnexpectedInput as e:
+        _explain(e, source, folded, 0, "situation", diags)
+        return None
+
+
 def _parse(source: SourceFile, diags: Diagnostics, *, whole: str, form: str) -> list | None:
     folded = fold_accents(source.text)
     had_errors = diags.has_errors

@@ -656,8 +656,9 @@ class _WorldBuilder:
             for sj in (1, -1):
                 for sk in (1, -1):
                     mid = sj * h[j] * e[j] + sk * h[k] * e[k]
-                    self._derived(comp, Kind.ARETE, f"arete-{axes[j]}{sign[sj]}-{axes[k]}{sign[sk]}", mid, e[i],
-                                  segment=[mid - h[i] * e[i], mid + h[i] * e[i]])
+                    start = mid - h[i] * e[i]  # an edge's point is its first end, as for explicit edges
+                    self._derived(comp, Kind.ARETE, f"arete-{axes[j]}{sign[sj]}-{axes[k]}{sign[sk]}", start, e[i],
+                                  segment=[start, mid + h[i] * e[i]])
         self._derived(comp, Kind.POINT, "centre", np.zeros(3))
         for i in range(3):
             self._derived(comp, Kind.AXE, f"axe-{axes[i]}", np.zeros(3), e[i])

@@ -2,7 +2,7 @@
 
 ``build_parser(transformer)`` returns an LALR parser with a contextual lexer for all four start symbols:
 ``program`` and ``world`` (whole files), ``instruction`` and ``world_form`` (one top-level form, used to
-keep going after a syntax error); with a transformer it builds its result while parsing (Lark's inline
+keep going after a syntax error), ``situation`` (for `lmobj solve`); with a transformer it builds its result while parsing (Lark's inline
 transformer), without one it builds Lark trees. The parser reads *accent-folded* text (see
 :func:`lmobj.compiler.names.fold_accents`), which makes every keyword accent-insensitive.
 
@@ -16,7 +16,7 @@ from importlib import resources
 
 import lark
 
-START_SYMBOLS = ("program", "instruction", "world", "world_form")
+START_SYMBOLS = ("program", "instruction", "world", "world_form", "situation")
 
 
 def grammar_text() -> str:

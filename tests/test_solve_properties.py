@@ -1,0 +1,258 @@
+"""Property tests of the solver on random worlds (hypothesis drives seeded numpy generators).
+
+- single relations match the SPEC §4 rule, computed here independently (other formulas: quaternions
+  from two vectors, least-squares intersections);
+- random situations of 1–4 relations, consistent by construction around a random ground truth, are
+  solved with every residual ≤ 1e-9; solving again from the result is the identity; results are
+  bit-identical across runs; fully constrained situations return the ground truth from a nearby start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lmobj.compiler.solve import Geo, Rel, relation_residual, solve, solve_one
+
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def unit(rng) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def rotation(rng, max_angle=np.pi) -> np.ndarray:
+    axis, angle = unit(rng), rng.uniform(0, max_angle)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def in_plane_basis(n):
+    u = np.cross(n, [1.0, 0, 0]) if abs(n[0]) < 0.9 else np.cross(n, [0, 1.0, 0])
+    u /= np.linalg.norm(u)
+    return u, np.cross(n, u)
+
+
+def random_geo(rng, shape: str, side: str, real: bool) -> Geo:
+    p = rng.uniform(-100, 100, size=3)
+    if shape == "point":
+        return Geo("p", "point", real, side, p)
+    if shape in ("line", "axis"):
+        d = unit(rng)
+        seg = None
+        if real and shape == "line":
+            s0, s1 = sorted(rng.uniform(-40, 40, size=2))
+            seg = np.array([p + s0 * d, p + (s1 + 1) * d])
+            p = seg[0]
+        return Geo("l", shape, real and shape == "line", side, p, d, segment=seg)
+    n = unit(rng)
+    poly = None
+    if real:
+        u, w = in_plane_basis(n)
+        a, b = rng.uniform(5, 40, size=2)
+        poly = np.array([p - a * u - b * w, p + a * u - b * w, p + a * u + b * w, p - a * u + b * w])
+    return Geo("f", "plane", real, side, p, n, polygon=poly)
+
+
+# -- the SPEC §4 rule, written again -------------------------------------------------------------------
+
+def quat_rotation(a, b) -> np.ndarray:
+    """The smallest rotation from unit a to unit b, from the quaternion (1 + a·b, a × b)."""
+    q = np.concatenate([[1 + a @ b], np.cross(a, b)])
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def spec_rule(a: Geo, b: Geo, oriented: bool, faces: bool):
+    """(R, C, t) of SPEC §4 for `a` on the mover and `b` fixed; None when the case is degenerate."""
+    kind = f"{a.shape}-{b.shape}"
+    mirror = {"line-point", "plane-point", "plane-line"}
+    if kind in mirror:
+        inner = spec_rule(b, a, oriented, faces)
+        if inner is None:
+            return None
+        R, C, t = inner
+        return R.T, C, -R.T @ t
+    if kind.startswith("point"):
+        R, C = np.eye(3), a.point
+    elif kind == "line-line":
+        v1, v2 = a.direction, b.direction
+        target = v2 if oriented or v1 @ v2 >= 0 else -v2
+        if np.linalg.norm(np.cross(v1, target)) < 1e-3 or v1 @ target < -0.999:
+            return None
+        # K1: least-squares feet of the common perpendicular.
+        s, _ = np.linalg.lstsq(np.stack([v1, -v2], axis=1), b.point - a.point, rcond=None)[0]
+        C = a.point + s * v1
+        if a.segment is not None:
+            length = np.linalg.norm(a.segment[1] - a.segment[0])
+            C = a.segment[0] + np.clip((C - a.segment[0]) @ v1, 0, length) * v1
+        R = quat_rotation(v1, target)
+    elif kind == "line-plane":
+        v1, n = a.direction, b.direction
+        if abs(v1 @ n) < 1e-3 or abs(v1 @ n) > 0.999:
+            return None
+        target = (v1 - (v1 @ n) * n) / np.linalg.norm(v1 - (v1 @ n) * n)
+        C = a.point + ((b.point - a.point) @ n) / (v1 @ n) * v1
+        if a.segment is not None:
+            length = np.linalg.norm(a.segment[1] - a.segment[0])
+            C = a.segment[0] + np.clip((C - a.segment[0]) @ v1, 0, length) * v1
+        R = quat_rotation(v1, target)
+    else:  # plane-plane
+        n1, n2 = a.direction, b.direction
+        target = -n2 if faces or n1 @ n2 < 0 else n2
+        if np.linalg.norm(np.cross(n1, target)) < 1e-3 or n1 @ target < -0.999:
+            return None
+        d = np.cross(n1, n2) / np.linalg.norm(np.cross(n1, n2))
+        # A point of the intersection line: least squares on the two plane equations and d·x = d·a.point.
+        x0 = np.linalg.solve(np.stack([n1, n2, d]), [n1 @ a.point, n2 @ b.point, d @ a.point])
+        foot = x0  # the foot of a.point on the line
+        if a.polygon is not None:
+            side = np.cross(n1, d)
+            sd = (a.polygon - x0) @ side
+            C = foot if sd.min() <= 0 <= sd.max() else a.polygon[int(np.argmin(np.abs(sd)))]
+        else:
+            C = foot
+        R = quat_rotation(n1, target)
+    moved = R @ (a.point - C) + C
+    if kind == "point-point":
+        t = b.point - moved
+    elif kind in ("point-line", "line-line"):
+        w = b.point - moved
+        t = w - (w @ b.direction) * b.direction
+    else:
+        t = ((b.point - moved) @ b.direction) * b.direction
+    return R, C, t
+
+
+PAIRS = [("point", "point"), ("point", "line"), ("point", "plane"), ("line", "point"), ("line", "line"),
+         ("axis", "axis"), ("line", "plane"), ("plane", "point"), ("plane", "line"), ("plane", "plane")]
+
+
+@settings(max_examples=400, **SETTINGS)
+@given(st.integers(0, 2 ** 32 - 1), st.sampled_from(PAIRS), st.booleans(), st.booleans())
+def test_single_relation_matches_the_rule(seed, pair, real_a, real_b):
+    rng = np.random.default_rng(seed)
+    a = random_geo(rng, pair[0], "mover", real_a)
+    b = random_geo(rng, pair[1], "fixed", real_b)
+    rel = Rel(a, b, "(a SUR b)")
+    expected = spec_rule(a, b, rel.oriented, rel.faces)
+    if expected is None:
+        return
+    R, C, t = expected
+    got = solve_one(rel).motion
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = R, C - R @ C + t
+    np.testing.assert_allclose(got.pose().matrix(), pose, atol=1e-9)
+    np.testing.assert_allclose(got.R, R, atol=1e-9)
+    np.testing.assert_allclose(got.t, t, atol=1e-9)
+    r = relation_residual(rel, got)
+    assert r.distance <= 1e-9 and r.angle <= 1e-9
+
+
+# -- consistent situations ---------------------------------------------------------------------------
+
+def consistent(rng, kinds: list[str]):
+    """Relations that all hold once the mover has moved by (Rt, tt), and that pose."""
+    Rt = rotation(rng)
+    tt = rng.uniform(-80, 80, size=3)
+
+    def T(p):
+        return Rt @ p + tt
+    rels = []
+    for kind in kinds:
+        ma, fb = kind.split("-")
+        real = bool(rng.integers(2))
+        a = random_geo(rng, ma, "mover", real and ma != "axis")
+        p_goal = T(a.point)
+        if ma == "point":
+            if fb == "point":
+                b = Geo("q", "point", True, "fixed", p_goal)
+            elif fb == "line":
+                b = Geo("q", "line", False, "fixed", p_goal + 30 * (d := unit(rng)), d)
+            else:
+                n = unit(rng)
+                u, _ = in_plane_basis(n)
+                b = Geo("q", "plane", False, "fixed", p_goal + 25 * u, n)
+        elif ma in ("line", "axis"):
+            v_goal = Rt @ a.direction
+            if fb == "point":
+                b = Geo("q", "point", True, "fixed", p_goal + 17 * v_goal)
+            elif fb in ("line", "axis"):
+                sign = 1.0 if fb == "axis" else rng.choice([-1.0, 1.0])
+                b = Geo("q", fb, False, "fixed", p_goal - 11 * v_goal, sign * v_goal)
+            else:
+                n = np.cross(v_goal, unit(rng))
+                n /= np.linalg.norm(n)
+                b = Geo("q", "plane", False, "fixed", p_goal + 9 * np.cross(n, v_goal), n)
+        else:
+            n_goal = Rt @ a.direction
+            u, w = in_plane_basis(n_goal)
+            if fb == "point":
+                b = Geo("q", "point", True, "fixed", p_goal + 12 * u - 7 * w)
+            elif fb == "line":
+                d = np.cos(1.0) * u + np.sin(1.0) * w
+                b = Geo("q", "line", False, "fixed", p_goal + 5 * w, d)
+            else:
+                real_b = a.real and bool(rng.integers(2))
+                normal = -n_goal if real_b else rng.choice([-1.0, 1.0]) * n_goal
+                b = Geo("q", "plane", real_b, "fixed", p_goal + 13 * u, normal)
+        rels.append(Rel(a, b, f"({kind} #{len(rels)})"))
+    return rels, Rt, tt
+
+
+KINDS = ["point-point", "point-line", "point-plane", "line-point", "line-line", "axis-axis", "line-plane",
+         "plane-point", "plane-line", "plane-plane"]
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=1, max_size=4))
+def test_consistent_situations_are_solved(seed, kinds):
+    rng = np.random.default_rng(seed)
+    rels, _, _ = consistent(rng, kinds)
+    sol = solve(rels)
+    assert sol.ok, (sol.method, sol.failure, kinds)
+    for r in sol.residuals:
+        assert r.distance <= 1e-9 and r.angle <= 1e-9, (r, kinds)
+    # bit-identical when solved again
+    again = solve(rels)
+    assert np.array_equal(again.motion.pose().matrix(), sol.motion.pose().matrix())
+    # and from the result, nothing more to do
+    moved = [replace(r, a=r.a.moved(sol.motion)) for r in rels]
+    still = solve(moved)
+    assert still.ok and still.motion.angle <= 1e-9
+    assert np.linalg.norm(still.motion.t) <= 1e-9
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(st.integers(0, 2 ** 32 - 1), st.sampled_from([
+    ["point-point", "point-point", "point-point"],
+    ["plane-plane", "plane-plane", "plane-plane"],
+    ["line-line", "point-point"],
+    ["axis-axis", "point-plane", "point-line"],
+    ["plane-plane", "line-line", "point-plane"],
+]))
+def test_fully_constrained_situations_return_the_ground_truth(seed, kinds):
+    rng = np.random.default_rng(seed)
+    while True:
+        rels, Rt, tt = consistent(rng, kinds)
+        # The mover starts near the ground truth: move it there, then off by a little.
+        near_R, near_t = rotation(rng, max_angle=0.05), rng.uniform(-2, 2, size=3)
+        pre = [replace(r, a=r.a.moved_pose(Rt, tt).moved_pose(near_R, near_t)) for r in rels] \
+            if hasattr(Geo, "moved_pose") else None
+        break
+    from lmobj.compiler.solve import Motion
+    truth = Motion(Rt, np.zeros(3), tt)
+    offset = Motion(near_R, np.zeros(3), near_t)
+    start = [replace(r, a=r.a.moved(truth).moved(offset)) for r in rels]
+    sol = solve(start)
+    assert sol.ok and sol.dof_left == 0, (kinds, sol.failure, sol.dof_left)
+    # the solution undoes the offset: it brings the mover back onto the ground truth
+    inverse = offset.inverse()
+    np.testing.assert_allclose(sol.motion.pose().matrix(), inverse.pose().matrix(), atol=1e-7)
+    del pre
