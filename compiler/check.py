@@ -23,7 +23,7 @@ ASSEMBLER-ed, what was saved); a TANTQUE body is iterated to a fixpoint before i
 from __future__ import annotations
 
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Iterator
 
@@ -58,7 +58,8 @@ class TypedProgram:
 class _Possibility:
     held: str | None = None  # key of the solid held by the gripper
     groups: frozenset = frozenset()  # frozensets of solid keys bound by ASSEMBLER (size >= 2)
-    saved: frozenset = frozenset()  # (file key or None, held, groups)
+    saved: frozenset = frozenset()  # (file key or None, held, groups, moved)
+    moved: frozenset = frozenset()  # keys of the solids that have moved since the start
 
     def group_of(self, key: str) -> frozenset:
         for g in self.groups:
@@ -99,6 +100,8 @@ class _Resolved:
     right: Entity
 
 
+#: the roles whose situation the robot must reach, and which must therefore have a solution
+_SOLVED = ("motion", "grasp", "release", "contact", "correct")
 _FORM_NAMES = {ast.JointCoords: "joint coordinates", ast.FrameTransform: "a frame and a transformation"}
 _ROLE_NEEDS = {"contact": "contact relations", "maintain": "contact relations to keep",
                "guard": "contact relations to watch for", "correct": "the relations it corrects",
@@ -123,6 +126,8 @@ class _Checker:
         self.var_types: dict[str, tuple[Type, ast.Name]] = {}
         self.grasped: dict = {}
         self._quiet = False  # inside the silent fixpoint run of a loop
+        self._solved: dict = {}  # situations already solved for consistency
+        self._tool_pose = None
         self._loop_heads: dict = {}  # (id of a TANTQUE, entry state) -> state at its head
         self.assigned_anywhere = {i.target.key: i.target for i in ast.walk_instructions(program.instructions)
                                   if isinstance(i, ast.Assign)}
@@ -190,8 +195,8 @@ class _Checker:
 
     def i_SauvegardeBase(self, ins: ast.SauvegardeBase, state: _State) -> _State:
         key = ins.path.value if ins.path else None
-        return state.map(lambda p: _Possibility(p.held, p.groups, frozenset(
-            {s for s in p.saved if s[0] != key} | {(key, p.held, p.groups)})))
+        return state.map(lambda p: replace(p, saved=frozenset(
+            {s for s in p.saved if s[0] != key} | {(key, p.held, p.groups, p.moved)})))
 
     def i_RestaurationBase(self, ins: ast.RestaurationBase, state: _State) -> _State:
         key = ins.path.value if ins.path else None
@@ -207,9 +212,9 @@ class _Checker:
                                           "holds"])
 
         def restore(p: _Possibility) -> _Possibility:
-            for k, held, groups in p.saved:
+            for k, held, groups, moved in p.saved:
                 if k == key:
-                    return _Possibility(held, groups, p.saved)
+                    return replace(p, held=held, groups=groups, moved=moved)
             return p
         return state.map(restore)
 
@@ -234,11 +239,11 @@ class _Checker:
             self.diags.error("E301", f"SAISIR while {'perhaps ' if some else ''}holding `{self._display(holding[0])}`",
                              ins.span, help="release it first with LACHER" +
                              ("; on some paths through the loops and conditions above it is still held" if some else ""))
-        grasp_state = state.map(lambda p: _Possibility(None, p.groups, p.saved))
+        grasp_state = state.map(lambda p: replace(p, held=None))
         resolved = self.situation(ins.situation, _Ctx("SAISIR", "grasp", grasp_state))
         obj = self._grasped_object(ins, resolved, grasp_state)
         if obj is None:
-            return state.map(lambda p: _Possibility(None, p.groups, p.saved))
+            return state.map(lambda p: replace(p, held=None))
         self.grasped[ins.span] = obj
         for p in grasp_state.possibilities:
             group = [self.world.lookup((k,))[0] for k in sorted(p.group_of(obj.path[0]))]
@@ -252,7 +257,7 @@ class _Checker:
                                  ins.span, help="an ASSEMBLER-ed group moves as one; it cannot leave a fixed solid")
                 break
         key = obj.path[0]
-        return state.map(lambda p: _Possibility(key, p.groups, p.saved))
+        return state.map(lambda p: replace(p, held=key, moved=p.moved | p.group_of(key)))
 
     def _grasped_object(self, ins: ast.Saisir, resolved: list[_Resolved], state: _State) -> Solid | None:
         candidates: dict[str, Solid] = {}
@@ -295,7 +300,7 @@ class _Checker:
             self.diags.error("E302", "LACHER while holding nothing" + (" on some paths" if some else ""), ins.span,
                              help="grasp an object first with SAISIR" if not some else
                              "on some paths through the loops and conditions above nothing is grasped")
-        after = state.map(lambda p: _Possibility(None, p.groups, p.saved))
+        after = state.map(lambda p: replace(p, held=None))
         self.situation(ins.situation, _Ctx("LACHER", "release", after))
         return after
 
@@ -361,7 +366,7 @@ class _Checker:
                                  f"solid `{self._display(sorted(fixed)[0])}`", ins.span,
                                  help="release it with LACHER first")
             groups = frozenset(g for g in p.groups if not (g & merged)) | {merged}
-            return _Possibility(p.held, groups, p.saved)
+            return replace(p, groups=groups, moved=p.moved | merged if p.held in merged else p.moved)
         return state.map(merge)
 
     def i_TantQue(self, ins: ast.TantQue, state: _State) -> _State:
@@ -443,8 +448,9 @@ class _Checker:
         return isinstance(sit, ast.SituationRef) and sit.name.key not in self.situations and any(
             e.kind is Kind.CONFIG for e in self.world.lookup((sit.name.text,)))
 
-    def situation(self, sit, ctx: _Ctx) -> list[_Resolved]:
-        """Check one situation in its context; the relations it resolves to."""
+    def situation(self, sit, ctx: _Ctx, span=None) -> list[_Resolved]:
+        """Check one situation in its context; the relations it resolves to. ``span`` is where the
+        situation is used, when it is a named one."""
         if isinstance(sit, ast.SituationRef):
             return self._situation_ref(sit, ctx)
         if isinstance(sit, ast.Relation):
@@ -456,6 +462,8 @@ class _Checker:
                 r = self.relation(rel, ctx, first=i == 0)
                 if r:
                     out.append(r)
+            if len(out) == len(sit.relations) >= 2 and ctx.role in _SOLVED:
+                self._consistency(out, ctx, span or sit.span)
             return out
         if ctx.geometric_only:
             self.diags.error("E207", f"{ctx.instr} needs {_ROLE_NEEDS[ctx.role]}, not {_FORM_NAMES[type(sit)]}",
@@ -479,7 +487,7 @@ class _Checker:
         key = sit.name.key
         d = self.situations.get(key)
         if d is not None and d.span.end <= sit.span.start:  # defined before this use: no cycle possible
-            return self.situation(d.situation, ctx)
+            return self.situation(d.situation, ctx, sit.span)
         later = self.defined_anywhere.get(key)
         if later is not None:
             self.diags.error("E704", f"situation `{sit.name.text}` is used before its definition", sit.span,
@@ -580,6 +588,48 @@ class _Checker:
                 hint = "the robot holds nothing here: one side must belong to its tool (grasp an object with SAISIR)"
             self.diags.error("E202", f"neither `{rel.left.text}` nor `{rel.right.text}` moves with the robot{some}",
                              rel.span, notes=[self._owner_note(left), self._owner_note(right)], help=hint)
+
+    def _consistency(self, resolved: list[_Resolved], ctx: _Ctx, span) -> None:
+        """A situation of several relations must have a solution (SPEC §8, the solver's E801). It is
+        checked here when its poses are known statically: the moving side is one solid, and the fixed
+        side is made of solids the program has not moved yet (later passes check the others)."""
+        possibilities = sorted(ctx.state.possibilities, key=repr)
+        mover = self._mover(possibilities[0])
+        moved = frozenset().union(*(p.moved for p in possibilities))
+        pairs = []
+        for r in resolved:
+            if (self._owner_key(r.left) in mover) == (self._owner_key(r.right) in mover):
+                return  # the mover rule has already reported it
+            pairs.append((r.left, r.right, r.relation) if self._owner_key(r.left) in mover
+                         else (r.right, r.left, r.relation))
+        if len({self._owner_key(m) for m, _, _ in pairs}) != 1:
+            return
+        if any(self._owner_key(f) in moved for _, f, _ in pairs):
+            return
+        key = tuple((id(m), id(f)) for m, f, _ in pairs)
+        if key not in self._solved:
+            from .solve import Rel, geo, solve
+            rels = [Rel(geo(m, "mover", self._start_pose(m)), geo(f, "fixed", self._start_pose(f)),
+                        rel.span.text, rel.span) for m, f, rel in pairs]
+            self._solved[key] = solve(rels)
+        sol = self._solved[key]
+        if not sol.ok:
+            spans = {id(rel): rel.span for _, _, rel in pairs}
+            labels = [Label(spans[id(rel)], f"off by {res.distance:.3g} mm and {res.angle:.3g} rad")
+                      for (_, _, rel), res in zip(pairs, sol.residuals) if not res.ok]
+            self.diags.error("E801", "no motion satisfies every relation of this situation", span, labels=labels,
+                             notes=["the residuals are those of the motion that comes nearest"])
+
+    def _start_pose(self, e: Entity):
+        from .geometry import Pose
+        if e.solid is None:
+            return Pose.identity()
+        if not e.solid.is_tool:
+            return e.solid.pose
+        if self._tool_pose is None:
+            from .kinematics import initial_configuration, tool_pose
+            self._tool_pose = tool_pose(self.world.robot, initial_configuration(self.world))
+        return self._tool_pose
 
     def _owner_note(self, e: Entity) -> str:
         if e.solid is None:

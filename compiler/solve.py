@@ -723,7 +723,11 @@ def _min_norm(rels: list[Rel], x: np.ndarray, centre: np.ndarray, L: float,
             step = np.linalg.lstsq(J / w, -g, rcond=1e-8)[0] / w
             y = clamp(y + step)
         return y
+    def solved(y) -> bool:
+        return float(np.max(np.abs(f(y)))) <= 1e-10 * max(1.0, L / 10)
     x = project(clamp(np.asarray(x, float)))
+    if not solved(x):
+        return x, False
     for _ in range(iterations):
         g, J = f(x, jacobian=True)
         Jz = J / w
@@ -737,6 +741,8 @@ def _min_norm(rels: list[Rel], x: np.ndarray, centre: np.ndarray, L: float,
         if scale > 1.0:
             dz = dz / scale
         x_new = project(clamp((z + dz) / w))
+        if not solved(x_new):  # the step left the solutions for good: keep the last solution
+            break
         moved = float(np.linalg.norm(w * x_new - z))
         x = x_new
         if moved <= 1e-10 * (1.0 + float(np.linalg.norm(z))):
@@ -825,8 +831,11 @@ def global_(rels: list[Rel], seeds: list[Motion] = ()) -> Solution:
 
 def _best_from(rels, starts, centre, L) -> Motion | None:
     best = None
+    f = _System(rels, centre, L)
     for x0 in starts:
         x1 = _least_squares(rels, x0, centre, L)  # reach the solutions...
+        if float(np.max(np.abs(f(x1)))) > 1e-8 * max(1.0, L / 10):
+            continue  # a local minimum of the violation, not a solution
         x, converged = _min_norm(rels, x1, centre, L)  # ...then the one nearest the start
         if not converged:
             continue
