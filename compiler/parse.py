@@ -56,7 +56,10 @@ def parse_situation(source: SourceFile, diags: Diagnostics):
     try:
         return _parse_text(folded, "situation", source, 0, diags)
     except UnexpectedInput as e:
-        _explain(e, source, folded, 0, "situation", diags)
+        before = len(diags.items)
+        _scan_forms(source, folded, diags)  # unbalanced parentheses say it best
+        if len(diags.items) == before:
+            _explain(e, source, folded, 0, "situation", diags)
         return None
 
 

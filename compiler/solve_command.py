@@ -89,21 +89,16 @@ def _mover(world, relations, name: str | None, source: SourceFile, diags: Diagno
     owners = []
     for r in relations:
         for n in (r.left, r.right):
-            found = [e for e in world.lookup(n.parts) if e.kind in RELATABLE]
-            if len(found) == 1 and found[0].solid is not None:
-                owners.append(found[0].solid)
+            e = world.resolve(n, RELATABLE, diags, "a face, edge, vertex, plane, line, point, axis or frame")
+            if e is not None and e.solid is not None:
+                owners.append(e.solid)
+    if diags.has_errors:
+        return None
     if any(s.is_tool for s in owners):
         return world.robot.tool
     movable = sorted({s.name: s for s in owners if not s.is_fixed}.values(), key=lambda s: s.name)
     if len(movable) == 1:
         return movable[0]
-    if not owners:
-        # Let name resolution explain what is wrong with the names.
-        for r in relations:
-            for n in (r.left, r.right):
-                world.resolve(n, RELATABLE, diags, "a face, edge, vertex, plane, line, point, axis or frame")
-        if diags.has_errors:
-            return None
     diags.error("E303", "which solid moves?" if not movable else
                 "the situation names several movable solids: " + ", ".join(f"`{s.name}`" for s in movable),
                 Span(source, 0, len(source.text)), help="give it with --mover SOLID")

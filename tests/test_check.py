@@ -124,9 +124,12 @@ def test_verify_has_no_mover_rule():
 
 
 def test_saisir_object_inference():
-    assert codes("(SAISIR ((r-robot SUR r-prise) (axe-pince SUR cube2.corps.axe-z)))") == ["E303"]
+    two = "((axe-pince SUR bloc.corps.arete-xp-yp) (face-pince SUR cube2.corps.face-zp))"
+    assert codes(f"(SAISIR {two})") == ["E303"]
     # Two candidate solids: the name is required, and it picks one of them (SPEC §3.5).
-    assert codes("(SAISIR ((r-robot SUR r-prise) (axe-pince SUR cube2.corps.axe-z)) bloc)") == []
+    assert codes(f"(SAISIR {two} bloc)") == []
+    # A situation that relates the tool to two solids inconsistently is an error too.
+    assert codes("(SAISIR ((r-robot SUR r-prise) (axe-pince SUR cube2.corps.axe-z)) bloc)") == ["E801"]
     assert codes("(SAISIR (r-robot SUR r-prise) socle)") == ["E305"]
     assert codes("(SAISIR (0 30 100 0 50 0) bloc) (LACHER (r-robot SUR r1))") == []
 
