@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .diagnostics import Diagnostic, render_human, render_json
-from .pipeline import PASSES, Result, check_program, check_world
+from .pipeline import PASSES, Result, check_program, check_world, compile_program
 from .solve import METHODS
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME, EXIT_INTERNAL = 0, 1, 2, 3, 4
@@ -59,25 +59,70 @@ def _report(results: list[tuple[Path, Result]], fmt: str, quiet: bool) -> int:
 def _check_file(path: Path, world: Path | None, stop_after: str) -> Result:
     if path.suffix.lower() == ".lmw":
         return check_world(path)
+    if stop_after == "lower":
+        return compile_program(path, target=None, world=world)
     return check_program(path, world=world, stop_after=stop_after)
 
 
 def lmobjc_main(argv: Sequence[str] | None = None) -> int:
+    from lmobj.targets import TARGETS
+
     parser = _Parser(prog="lmobjc", description="Compile LM-OBJ programs (.lmo) against their world (.lmw).")
     parser.add_argument("file", type=Path, help="the program, FILE.lmo")
+    parser.add_argument("-o", "--output", type=Path, metavar="OUT",
+                        help="where to write the result (default: standard output); written only when the "
+                             "compilation succeeds, atomically")
+    parser.add_argument("--target", choices=sorted(TARGETS), default="lm",
+                        help="lm (the LM program, default), ir (the IR as JSON), ir-text, history")
     parser.add_argument("--world", type=Path, metavar="W.lmw",
                         help="the world file (default: INIT-GEO's file, FILE.lmw, or the only .lmw beside FILE)")
-    parser.add_argument("--check", action="store_true",
-                        help="parse and type-check only (no output file)")
+    parser.add_argument("--check", action="store_true", help="parse and type-check only (no output)")
+    parser.add_argument("--emit-src", action="store_true", help="LM: a comment with each instruction's source line")
     parser.add_argument("--stop-after", choices=PASSES, default="check", help="last pass to run (with --check)")
     parser.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--version", action="version", version=f"lmobjc {_version()}")
     args = parser.parse_args(argv)
-    if not args.check:
-        parser.error("this version only checks programs: run `lmobjc --check FILE.lmo`")
-    return _report([(args.file, _check_file(args.file, args.world, args.stop_after))],
-                   args.diagnostics_format, args.quiet)
+    if args.check:
+        return _report([(args.file, _check_file(args.file, args.world, args.stop_after))],
+                       args.diagnostics_format, args.quiet)
+    if args.file.suffix.lower() == ".lmw":
+        parser.error("a world file is checked (--check), not compiled")
+    result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src)
+    code = _report([(args.file, result)], args.diagnostics_format, quiet=True)
+    if code != EXIT_OK or result.output is None:
+        return code if code != EXIT_OK else EXIT_INPUT
+    if args.output is None:
+        sys.stdout.write(result.output)
+        return EXIT_OK
+    try:
+        write_atomically(args.output, result.output)
+    except OSError as e:
+        sys.stderr.write(f"lmobjc: error: cannot write {args.output}: {e.strerror}\n")
+        return EXIT_INPUT
+    if not args.quiet and args.diagnostics_format == "human":
+        sys.stderr.write(f"wrote {args.output} ({args.target})\n")
+    return EXIT_OK
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write to a temporary file beside ``path``, then rename: a reader never sees half a file, and on
+    error ``path`` is left as it was."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
 
 
 def lmobj_main(argv: Sequence[str] | None = None) -> int:

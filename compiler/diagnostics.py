@@ -90,6 +90,10 @@ CODES: dict[str, str] = {
     # -- solving (SPEC §4) -------------------------------------------------------------------------
     "E801": "inconsistent situation",
     "E802": "the chosen solver method finds no solution",
+    # -- lowering and targets --------------------------------------------------------------------
+    "E901": "the LM target cannot express a run-time solve",
+    "E903": "contact parameters need a pose known before the program runs",
+    "E904": "a constant value is needed",
     # -- warnings ---------------------------------------------------------------------------------
     "W001": "vector normalised",
     "W002": "value of VRF-SITUATION unused",

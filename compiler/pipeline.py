@@ -1,8 +1,9 @@
 """The driver: runs the passes in order and stops at the first pass boundary with errors.
 
 ``check_program(path) -> Result`` parses a program, finds and builds its world, and checks the program
-against it. ``check_world(path)`` does the world half alone. Passes: ``parse`` → ``world`` → ``check``
-(later issues add ``solve``, ``lower`` and the targets); ``stop_after`` names the last one to run.
+against it. ``check_world(path)`` does the world half alone. ``compile_program(path, target=…)`` goes on:
+it lowers the checked program to the IR (``lower``, with the static model and the solver) and emits a
+target. Passes: ``parse`` → ``world`` → ``check`` → ``lower``; ``stop_after`` names the last one to run.
 
 The world of a program is, in order: ``--world``; the file named by ``(INIT-GEO "…")``, relative to the
 program; ``NAME.lmw`` beside ``NAME.lmo``; the only ``.lmw`` file in the program's folder; otherwise a
@@ -26,7 +27,7 @@ from .parse import parse_program, parse_world
 from .source import SourceFile, Span
 from .world import World, build_world
 
-PASSES = ("parse", "world", "check")
+PASSES = ("parse", "world", "check", "lower")
 
 
 @dataclass
@@ -35,6 +36,8 @@ class Result:
     program: ast.Program | None = None
     world: World | None = None
     typed: TypedProgram | None = None
+    ir: object | None = None  # lmobj.compiler.ir.Program, after the lower pass
+    output: str | None = None  # the target's text
     world_path: Path | None = None
     internal_error: bool = False
 
@@ -148,6 +151,41 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
     except RecursionError:
         diags.error("E017", f"the input is nested too deeply ({stage})", Span(source, 0, min(1, len(source.text))),
                     help="split deeply nested expressions and loops")
+    except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
+        return _internal(result, diags, e, stage)
+    result.diagnostics = diags.sorted()
+    return result
+
+
+def compile_program(path: Path, *, target: str | None = "lm", world: Path | None = None, emit_src: bool = False,
+                    source: SourceFile | None = None) -> Result:
+    """Check a program, lower it to the IR and emit ``target`` (``Result.output``); with ``target=None``,
+    stop after lowering (``Result.ir``)."""
+    import io
+
+    from lmobj.targets import target as load_target
+
+    from . import ir as ir_module
+    from .lower import lower
+
+    result = check_program(path, world=world, source=source)
+    if not result.ok or result.typed is None:
+        return result
+    diags = Diagnostics()
+    diags.extend(result.diagnostics)
+    stage = "lowering"
+    try:
+        result.ir = lower(result.typed, diags)
+        if not diags.has_errors:
+            ir_module.verify(result.ir)
+        if not diags.has_errors and target is not None:
+            stage = f"emitting {target}"
+            out = io.StringIO()
+            diags.extend(load_target(target).emit(result.ir, out, emit_src=emit_src))
+            if not diags.has_errors:
+                result.output = out.getvalue()
+    except RecursionError:
+        diags.error("E017", f"the input is nested too deeply ({stage})", None)
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, stage)
     result.diagnostics = diags.sorted()

@@ -1,0 +1,24 @@
+"""The back ends. Each target module has ``emit(program, out, *, emit_src=False) -> list[Diagnostic]``
+writing one IR program (``lmobj.compiler.ir.Program``) to the text stream ``out``; targets are imported
+only when used (the LM target must not import the simulation stack).
+
+| name | module | output |
+|---|---|---|
+| lm | ``lmobj.targets.lm`` | the LM program (SPEC §6.1, docs/lm.md) |
+| ir | ``lmobj.targets.ir`` | the IR as JSON, format ``lmobj-ir/1`` (SPEC §6.2, docs/ir.md) |
+| ir-text | ``lmobj.targets.ir_text`` | the IR's stable text form |
+| history | ``lmobj.targets.history`` | the nominal model-update history (§4.2.1, SPEC §6.4) |
+"""
+
+from __future__ import annotations
+
+import importlib
+
+TARGETS = {"lm": "lmobj.targets.lm", "ir": "lmobj.targets.ir", "ir-text": "lmobj.targets.ir_text",
+           "history": "lmobj.targets.history"}
+EXTENSIONS = {"lm": ".lm", "ir": ".json", "ir-text": ".ir", "history": ".hist"}
+
+
+def target(name: str):
+    """The module of a target (``KeyError`` for an unknown name)."""
+    return importlib.import_module(TARGETS[name])

@@ -110,9 +110,56 @@ def test_usage_errors_exit_2(args):
     assert "usage:" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_without_check_is_a_usage_error():
+def test_compiles_to_lm_on_standard_output_by_default():
     r = run(str(ANNEXE))
+    assert r.returncode == 0, r.stderr
+    assert "PROGRAMME prog_simplifie ;" in r.stdout and r.stdout.rstrip().endswith("FIN .")
+    assert r.stderr == ""
+
+
+def test_output_file_and_targets(tmp_path):
+    out = tmp_path / "simplifie.lm"
+    r = run(str(ANNEXE), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == f"wrote {out} (lm)\n"
+    assert out.read_text(encoding="utf-8") == run(str(ANNEXE)).stdout
+    r = run(str(ANNEXE), "--target", "ir", "-o", str(tmp_path / "s.json"), "-q")
+    assert (r.returncode, r.stderr) == (0, "")
+    assert json.loads((tmp_path / "s.json").read_text(encoding="utf-8"))["format"] == "lmobj-ir/1"
+    for target in ("ir-text", "history"):
+        r = run(str(ANNEXE), "--target", target)
+        assert r.returncode == 0 and r.stdout, (target, r.stderr)
+
+
+def test_failed_compilation_leaves_the_output_untouched(tmp_path):
+    prog = tmp_path / "p.lmo"
+    (tmp_path / "p.lmw").write_text("(SOLIDE bloc (BOITE corps (DIMENSIONS 40 40 40)))\n", encoding="utf-8")
+    prog.write_text("(I = 2.0)\n(REALISER-S (r-robot (TRANSLAT (0 0 1) I)))\n", encoding="utf-8")
+    out = tmp_path / "p.lm"
+    out.write_text("previous\n", encoding="utf-8")
+    r = run(str(prog), "-o", str(out))
+    assert r.returncode == 1 and "error[E904]" in r.stderr and "Traceback" not in r.stderr
+    assert out.read_text(encoding="utf-8") == "previous\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.lm", "p.lmo", "p.lmw"]  # no temporary left
+
+
+def test_unwritable_output_is_an_error_not_a_traceback(tmp_path):
+    r = run(str(ANNEXE), "-o", str(tmp_path / "missing" / "x.lm"))
+    assert r.returncode == 1 and "cannot write" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_world_is_checked_not_compiled():
+    r = run(str(EXAMPLES / "annexe-a" / "annexe-a.lmw"))
     assert r.returncode == 2 and "--check" in r.stderr
+
+
+def test_check_stop_after_lower_reports_lowering_errors(tmp_path):
+    prog = tmp_path / "p.lmo"
+    (tmp_path / "p.lmw").write_text("(SOLIDE bloc (BOITE corps (DIMENSIONS 40 40 40)))\n", encoding="utf-8")
+    prog.write_text("(I = 2.0)\n(REALISER-S (r-robot (TRANSLAT (0 0 1) I)))\n", encoding="utf-8")
+    assert run("--check", str(prog)).returncode == 0
+    r = run("--check", "--stop-after", "lower", str(prog))
+    assert r.returncode == 1 and "E904" in r.stderr
 
 
 def test_version_and_help():

@@ -8,7 +8,7 @@ import pytest
 
 from conftest import ROOT
 from lmobj.compiler.diagnostics import CODES
-from lmobj.compiler.pipeline import check_program, check_world
+from lmobj.compiler.pipeline import check_program, check_world, compile_program
 
 DOC = (ROOT / "docs" / "diagnostics.md").read_text(encoding="utf-8")
 SECTION = re.compile(r"^### ([EW]\d{3}) — (.+)$", re.M)
@@ -38,14 +38,17 @@ def _examples(body: str):
     return block_after("Bad:"), block_after("Fixed:")
 
 
-def run(kind: str, text: str, tmp_path):
+def run(kind: str, text: str, tmp_path, *, compile_: bool = False):
     world = tmp_path / "monde.lmw"
     world.write_text(BLOCK.search(DOC[:DOC.index("---")]).group(2), encoding="utf-8")
     path = tmp_path / ("exemple." + kind)
     path.write_text(text, encoding="utf-8")
     if kind == "lmw":
         return check_world(path)
-    return check_program(path, world=None if "INIT-GEO" in text else world)
+    world = None if "INIT-GEO" in text else world
+    if compile_:
+        return compile_program(path, world=world, target="lm")
+    return check_program(path, world=world)
 
 
 @pytest.mark.parametrize("code", sorted(CODES))
@@ -55,10 +58,11 @@ def test_bad_and_fixed_examples(code, tmp_path):
     if bad is None:
         assert "(No example:" in body, f"{code} has no bad example and does not say why"
         return
-    result = run(*bad, tmp_path)
+    lowering = code.startswith("E9") and code != "E999"
+    result = run(*bad, tmp_path, compile_=lowering)
     assert code in [d.code for d in result.diagnostics], (code, [(d.code, d.message) for d in result.diagnostics])
     assert fixed is not None, f"{code} has no fixed example"
-    result = run(*fixed, tmp_path)
+    result = run(*fixed, tmp_path, compile_=lowering)
     assert result.diagnostics == [], (code, [(d.code, d.message) for d in result.diagnostics])
 
 

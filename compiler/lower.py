@@ -1,0 +1,743 @@
+"""The lower pass: ``lower(typed_program, diags) -> ir.Program`` (SPEC §5, thesis §3.2, §4.2–4.4).
+
+After this pass every instruction is a sequence of IR nodes; every motion carries the solver's account
+(method, residuals, degrees of freedom, the rigid motion of the mover in world coordinates) and the
+poses of what moved; the static model (:mod:`.model`) has been tracked with nominal outcomes.
+
+- REALISER-S solves its situation and moves the *repère déplaçable* (the tool frame, translated onto the
+  rotation centre when the motion rotates: §4.2.1 *nv-rep-dep*) by the transform expressed in that frame;
+  frame on frame, joint coordinates and frame + transformation lower as §3.2 lists them.
+- SAISIR approaches at reduced speed, closes (or opens) and binds the object; LACHER opens (or closes),
+  unbinds, and moves away.
+- REALISER-C follows §4.3.2: TR1 solves the contact situation (it updates the model); TR2 retreats by
+  2 × INCERTITUDE along the principal axis of the contact normal in the tool frame; without MAINTENIR
+  the mover first goes to TR1∘TR2; then the contact primitive, with its parameters computed there.
+- After control flow that leaves the mover's pose unknown, a situation that fixes all six degrees of
+  freedom lowers to an absolute target, any other to a run-time Solve node.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from . import ast, ir
+from .check import TypedProgram
+from .diagnostics import Diagnostics
+from .geometry import Pose, axis_angle_to_matrix, concat, normalize
+from .kinematics import initial_configuration, tool_pose
+from .model import Model
+from .solve import Motion, Rel, Solution, geo, relation_residual, solve
+from .world import Config, Entity, Feature, Frame, Solid
+
+FORCE = 15.0  # N: contact threshold (the thesis's values, §4.3.1 examples)
+EPS = 3.0  # N: margin on the threshold
+MOMENT = 2.0  # N·m: moments below this are "cancelled" (§2.4.2)
+SPEED_TRANSFER, SPEED_APPROACH = 1.0, 0.2
+MAX_ITERATIONS = 100  # a TANTQUE stops with a failure after this many iterations (SPEC §3.3)
+_ANGLE_EPS = 1e-12
+
+
+class _Unknown(Exception):
+    """A pose needed here is known only at run time."""
+
+    def __init__(self, key, moving: bool):
+        super().__init__(key)
+        self.moving = moving
+
+
+def lower(typed: TypedProgram, diags: Diagnostics) -> ir.Program:
+    return _Lowerer(typed, diags).run()
+
+
+def entity_ref(e: Entity) -> ir.EntityRef:
+    kind = {"SOMMET": "point", "POINT": "point", "ARETE": "line", "DROITE": "line", "AXE": "axis", "FACE": "plane",
+            "PLAN": "plane", "VECTEUR": "vector"}[e.kind.value]
+    if isinstance(e, Feature):
+        return ir.EntityRef(e.qualified, e.solid.name if e.solid is not None else None, kind, e.real, e.point, e.vector)
+    return ir.EntityRef(e.qualified, e.solid.name if e.solid is not None else None, kind, False, np.zeros(3), e.value)
+
+
+class _Lowerer:
+    def __init__(self, typed: TypedProgram, diags: Diagnostics):
+        self.typed = typed
+        self.world = world = typed.world
+        self.diags = diags
+        self.robot = world.robot
+        self.tool_key = self.robot.tool.path[0]
+        self.tool_name = self.robot.tool.name
+        self.inc_mm, self.inc_deg = world.uncertainty
+        self.solids = [s for s in world.solids if not s.is_tool]
+        names = {s.path[0]: s.name for s in world.solids}
+        self.q0 = initial_configuration(world)
+        tool0 = tool_pose(self.robot, self.q0)
+        self.model = Model(self.tool_key, names, {s.path[0]: s.pose for s in self.solids}, tool0)
+        self.hint = tool0  # the last known tool pose, to solve from when the pose is unknown
+        self.start = ((self.tool_name, tool0, False),) + tuple((s.name, s.pose, s.is_fixed) for s in self.solids)
+
+    # == the program ===============================================================================
+    def run(self) -> ir.Program:
+        body = self.block(self.typed.program.instructions)
+        self.model.flush_all()
+        final = tuple((name, self.model.pose(key)) for key, name in self._solid_names())
+        program = self.typed.program
+        name = program.source.name.rsplit("/", 1)[-1].rsplit(".", 1)[0] if program.source else "program"
+        world = None
+        if self.world.source is not None:  # relative to the program, so that the output does not depend
+            import os                      # on where the compiler runs
+            here = os.path.dirname(os.path.abspath(program.source.name)) if program.source else "."
+            world = os.path.relpath(os.path.abspath(self.world.source.name), here).replace(os.sep, "/")
+        variables = tuple(sorted((k, t.value) for k, t in self.typed.variables.items()))
+        return ir.Program(name, world, tuple(body), self.start, (), final, tuple(self.model.history),
+                          self.tool_name, self.robot.tool_frame.name, (self.inc_mm, self.inc_deg), variables)
+
+    def _solid_names(self):
+        yield self.tool_key, self.tool_name
+        for s in self.solids:
+            yield s.path[0], s.name
+
+    def block(self, instructions) -> list:
+        out: list = []
+        for ins in instructions:
+            out += self.instruction(ins)
+            if self.model.tool is not None:
+                self.hint = self.model.tool
+        return out
+
+    def instruction(self, ins) -> list:
+        try:
+            return getattr(self, "i_" + type(ins).__name__)(ins)
+        except _NotConstant as e:
+            self.diags.error("E904", "a value known before the program runs is needed here", e.expr.span,
+                             help="sensor readings and variables are known only at run time; CORRIGER takes "
+                                  "them, transformations and contact directions do not")
+            return []
+
+    def _kw(self, ins) -> dict:
+        return {"instr": ast.KEYWORDS[type(ins)], "span": ins.span}
+
+    # == geometry of the current model =============================================================
+    def _pose_of(self, key, moving: bool, hint: bool = False) -> Pose:
+        if key == self.tool_key or key in self.model.attached:
+            tool = self.model.tool or (self.hint if hint else None)
+            if tool is None:
+                raise _Unknown(key, True)
+            if key == self.tool_key:
+                return tool
+            rel = self.model.attached[key]
+            if rel is None:
+                raise _Unknown(key, True)
+            return concat(rel, tool)
+        p = self.model.pose(key)
+        if p is None:
+            raise _Unknown(key, moving)
+        return p
+
+    def _owner(self, e: Entity):
+        return e.solid.path[0] if e.solid is not None else None
+
+    def _situation(self, sit):
+        """The underlying situation of a named one."""
+        while isinstance(sit, ast.SituationRef) and sit.name.key in self.typed.situations:
+            sit = self.typed.situations[sit.name.key].situation
+        return sit
+
+    def _entity(self, name: ast.Name) -> Entity:
+        return self.typed.entities[name.span]
+
+    def _rels(self, sit, *, hint: bool = False) -> list[Rel]:
+        """The relations of a situation, mover first, in the current model (raises _Unknown)."""
+        sit = self._situation(sit)
+        relations = [sit] if isinstance(sit, ast.Relation) else list(sit.relations)
+        mover = self.model.mover_keys()
+        out = []
+        for r in relations:
+            left, right = self._entity(r.left), self._entity(r.right)
+            if self._owner(left) not in mover:
+                left, right = right, left
+            a = geo(left, "mover", self._pose_of(self._owner(left), True, hint))
+            b = geo(right, "fixed", self._pose_of(self._owner(right), False, hint))
+            out.append(Rel(a, b, r.span.text, r.span))
+        return out
+
+    def _relrefs(self, sit) -> tuple:
+        sit = self._situation(sit)
+        relations = [sit] if isinstance(sit, ast.Relation) else list(sit.relations)
+        mover = self.model.mover_keys()
+        out = []
+        for r in relations:
+            left, right = self._entity(r.left), self._entity(r.right)
+            if self._owner(left) not in mover and self._owner(right) in mover:
+                left, right = right, left
+            out.append(ir.RelRef(r.span.text, entity_ref(left), entity_ref(right)))
+        return tuple(out)
+
+    def _model_after(self) -> tuple:
+        return tuple((self.model.names[k], self.model.pose(k)) for k in sorted(self.model.mover_keys(),
+                                                                             key=lambda k: self.model.names[k]))
+
+    def _mover_names(self) -> tuple:
+        return tuple(sorted(self.model.names[k] for k in self.model.mover_keys()))
+
+    @staticmethod
+    def _solved(sol: Solution, transform: Pose | None = None) -> ir.Solved:
+        return ir.Solved(sol.motion.pose() if transform is None else transform, sol.method,
+                         tuple((r.relation, r.distance, r.angle) for r in sol.residuals), sol.dof_left,
+                         tuple(sol.warnings))
+
+    # == moves =====================================================================================
+    def _frame_move(self, m: Motion, kw: dict, *, solved: ir.Solved, speed: float, mode: str,
+                    guards: tuple = ()) -> ir.MoveFrame:
+        """The move of the repère déplaçable for a world motion ``m`` of the mover (known tool pose)."""
+        tool = self.model.tool
+        offset = tool.inverse().apply(m.C)
+        if m.angle > _ANGLE_EPS and np.linalg.norm(offset) > 1e-9:  # §4.2.1 nv-rep-dep: the tool frame
+            frame_in_tool = Pose(np.eye(3), offset)                  # translated onto the rotation centre
+            frame = "nv-rep-dep"
+        else:
+            frame_in_tool = Pose.identity()
+            frame = "robot"
+        F = concat(frame_in_tool, tool)
+        relative = concat(concat(F, m.pose()), F.inverse())
+        self.model.move(m.pose())
+        return ir.MoveFrame(frame=frame, frame_in_tool=frame_in_tool, relative=relative, mode=mode, speed=speed,
+                            guards=guards, mover=self._mover_names(), solved=solved, model_after=self._model_after(),
+                            **kw)
+
+    def _reach(self, sit, ins, *, speed: float, mode: str, via=None, garde=None) -> list:
+        """Move the mover so that ``sit`` holds (REALISER-S, SAISIR's approach, LACHER's move away)."""
+        kw = self._kw(ins)
+        sit = self._situation(sit)
+        garde_sit = garde.situation if garde is not None else None
+        if isinstance(sit, ast.JointCoords) or (isinstance(sit, ast.SituationRef)):
+            values = tuple(v.value for v in sit.values) if isinstance(sit, ast.JointCoords) else \
+                self._config(sit.name).values
+            out = [self._joints(c, kw, speed) for c in self._via_configs(via)]
+            out.append(self._joints(values, kw, speed))
+            return out
+        if isinstance(sit, ast.FrameTransform):
+            return [self._frame_transform(sit, kw, speed, mode, garde_sit)]
+        via_poses = tuple(p for item in via.items for p in self._via_poses(item)) if via is not None else ()
+        try:
+            rels = self._rels(sit)
+        except _Unknown as u:
+            return [self._reach_unknown(sit, u, kw, speed, mode, garde_sit)]
+        sol = solve(rels)
+        if not sol.ok:
+            self._inconsistent(sol, sit, ins)
+            return []
+        target = concat(self.model.tool, sol.motion.pose())
+        guards = self._guards(garde_sit, target) if garde_sit is not None else ()
+        if len(rels) == 1 and rels[0].type == "frame-frame":  # §3.2: DEPLACER repère-1 A repère-2
+            frames = self._frame_pair(sit)
+            frame_in_tool = concat(frames[0][1], self.model.tool.inverse())
+            self.model.move(sol.motion.pose())
+            return [ir.MoveFrame(frame=frames[0][0], frame_in_tool=frame_in_tool, target=target, mode=mode,
+                                 speed=speed, via=via_poses, guards=guards, target_frame=frames[1][0],
+                                 target_frame_pose=frames[1][1], mover=self._mover_names(),
+                                 solved=self._solved(sol), model_after=self._model_after(), **kw)]
+        if via_poses:  # LM's DEPLACER r A r2 VIA …: an absolute target
+            self.model.move(sol.motion.pose())
+            return [ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, via=via_poses, guards=guards,
+                                 mover=self._mover_names(), solved=self._solved(sol),
+                                 model_after=self._model_after(), **kw)]
+        return [self._frame_move(sol.motion, kw, solved=self._solved(sol), speed=speed, mode=mode, guards=guards)]
+
+    def _frame_pair(self, sit) -> tuple:
+        """((mover frame name, its pose), (fixed frame name, its pose)) of a frame-on-frame situation."""
+        rel = sit if isinstance(sit, ast.Relation) else sit.relations[0]
+        a, b = self._entity(rel.left), self._entity(rel.right)
+        if self._owner(a) not in self.model.mover_keys():
+            a, b = b, a
+        return ((a.name, concat(a.pose, self._pose_of(self._owner(a), True))),
+                (b.qualified, concat(b.pose, self._pose_of(self._owner(b), False))))
+
+    def _reach_unknown(self, sit, u: _Unknown, kw, speed, mode, garde_sit):
+        if u.moving:
+            try:
+                rels = self._rels(sit, hint=True)
+            except _Unknown:
+                rels = None
+            if rels is not None:
+                sol = solve(rels)
+                if sol.ok and sol.dof_left == 0:  # the situation fixes the pose: an absolute target
+                    target = concat(self.hint, sol.motion.pose())
+                    guards = self._guards(garde_sit, target) if garde_sit is not None else ()
+                    self.model.place_tool(target)
+                    solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle)
+                                                               for r in sol.residuals), 0, tuple(sol.warnings))
+                    return ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, guards=guards,
+                                        mover=self._mover_names(), solved=solved, model_after=self._model_after(),
+                                        **kw)
+        guards = self._guards(garde_sit, self.hint) if garde_sit is not None else ()
+        self.model.forget_mover()
+        return ir.RuntimeSolve(relations=self._relrefs(sit), mode=mode, speed=speed, guards=guards,
+                               mover=self._mover_names(), solved=ir.Solved(None, "runtime"), **kw)
+
+    def _joints(self, values, kw, speed) -> ir.MoveJoints:
+        new = tool_pose(self.robot, values)
+        old = self.model.tool
+        motion = None if old is None else concat(old.inverse(), new)
+        self.model.place_tool(new)
+        return ir.MoveJoints(values=tuple(float(v) for v in values), speed=speed, mover=self._mover_names(),
+                             solved=ir.Solved(motion, "joints"), model_after=self._model_after(), **kw)
+
+    def _config(self, name: ast.Name) -> Config:
+        e = self.typed.entities.get(name.span)
+        if isinstance(e, Config):
+            return e
+        return next(x for x in self.world.lookup(name.parts) if isinstance(x, Config))
+
+    def _via_configs(self, via):
+        if via is None:
+            return []
+        out = []
+        for item in via.items:
+            names = item.names if isinstance(item, ast.ConfigList) else \
+                [item.name] if isinstance(item, ast.SituationRef) else []
+            out += [self._config(n).values for n in names]
+        return out
+
+    def _via_poses(self, item) -> tuple:
+        """A tool pose (world) to pass near: a configuration through forward kinematics, or where a
+        situation would put the tool from the current pose."""
+        if isinstance(item, ast.ConfigList):
+            return tuple(tool_pose(self.robot, self._config(n).values) for n in item.names)
+        sit = self._situation(item)
+        if isinstance(item, ast.SituationRef) and not isinstance(sit, (ast.Relation, ast.RelationList)):
+            return (tool_pose(self.robot, self._config(item.name).values),)
+        if isinstance(sit, ast.JointCoords):
+            return (tool_pose(self.robot, tuple(v.value for v in sit.values)),)
+        sol = solve(self._rels(sit))
+        return (concat(self.model.tool, sol.motion.pose()),)
+
+    def _frame_transform(self, sit: ast.FrameTransform, kw, speed, mode, garde_sit) -> ir.Node:
+        """(repère transformation): the frame, on the mover, moves by the transformation expressed in it
+        (§3.2: LIER repère A ROBOT; DEPLACER repère DE transformation)."""
+        frame: Frame = self._entity(sit.frame)
+        T = self._transform(sit.transform)
+        owner = self._owner(frame)
+        rel = Pose.identity() if owner == self.tool_key else self.model.attached.get(owner)
+        frame_in_tool = None if rel is None else concat(frame.pose, rel)
+        motion = None
+        if self.model.tool is not None and frame_in_tool is not None:
+            frame2world = concat(frame_in_tool, self.model.tool)
+            motion = concat(concat(frame2world.inverse(), T), frame2world)
+        view = concat(self.model.tool, motion) if motion is not None else self.hint
+        guards = self._guards(garde_sit, view) if garde_sit is not None else ()
+        self.model.move(motion)
+        return ir.MoveFrame(frame=frame.name, frame_in_tool=frame_in_tool or Pose.identity(), relative=T, mode=mode,
+                            speed=speed, guards=guards, mover=self._mover_names(),
+                            solved=ir.Solved(motion, "transform"), model_after=self._model_after(), **kw)
+
+    def _transform(self, t: ast.Transform) -> Pose:
+        """A constant transformation (the checker typed it; world vectors are in the world frame)."""
+        if isinstance(t, ast.Translat):
+            return Pose.from_translation(normalize(self._const_vector(t.vector)) * self._const(t.distance))
+        if isinstance(t, ast.Rot):
+            return Pose(axis_angle_to_matrix(self._const_vector(t.vector), math.radians(self._const(t.angle))),
+                        np.zeros(3))
+        if isinstance(t, ast.Trsf):
+            return Pose.from_quaternion(np.array([self._const(q) for q in t.quaternion]),
+                                        self._const_vector(t.translation))
+        out = Pose.identity()
+        for item in t.items:
+            out = concat(self._transform(item), out)
+        return out
+
+    def _const(self, e: ast.Expr) -> float:
+        v = ir.constant(self.expr(e))
+        if v is None or isinstance(v, np.ndarray):
+            raise _NotConstant(e)
+        return float(v)
+
+    def _const_vector(self, e: ast.Expr) -> np.ndarray:
+        x = self.expr(e)
+        v = ir.constant(x)
+        if isinstance(x, ir.EEntityVector):
+            return np.asarray(x.entity.direction, float)
+        if v is None or not isinstance(v, np.ndarray):
+            raise _NotConstant(e)
+        return v
+
+    def _inconsistent(self, sol: Solution, sit, ins) -> None:
+        bad = [r for r in sol.residuals if not r.ok]
+        self.diags.error("E801", "no motion satisfies every relation of this situation", ins.span,
+                         notes=[f"{r.relation} is off by {r.distance:.3g} mm and {r.angle:.3g} rad" for r in bad])
+
+    # == contacts (§4.3) ===========================================================================
+    def _contact_frame(self, rel: Rel, tool: Pose, base: Pose | None = None) -> tuple[int, float, np.ndarray, tuple]:
+        """(principal axis k, sign s, away direction (world), the contact plane (point, normal)) of a
+        contact relation seen from the tool pose ``tool``: the mover leaves the contact along ``away``,
+        whose principal component in the tool frame is s·e_k (§4.3.2). ``base`` is the tool pose the
+        relation's mover side was computed at (default: ``tool``); a mover's normal moves with it."""
+        base = tool if base is None else base
+        kind = rel.type
+        if kind in ("point-plane", "line-plane", "plane-plane"):
+            plane = (rel.b.point, rel.b.direction)
+            away = rel.b.direction
+            d = tool.R.T @ away
+        else:  # plane-point, plane-line: the plane is the mover's, fixed in the tool frame
+            plane = (rel.a.point, rel.a.direction)
+            d = base.R.T @ -rel.a.direction
+            away = tool.R @ d
+        k = int(np.argmax(np.abs(d)))
+        return k, (1.0 if d[k] > 0 else -1.0), away, plane
+
+    def _maintained(self, sit, tool: Pose) -> tuple:
+        if sit is None:
+            return ()
+        out = []
+        for rel in self._rels(sit):
+            k, s, _, _ = self._contact_frame(rel, tool)
+            out.append(ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k]))
+        return tuple(out)
+
+    def _guards(self, sit, view: Pose) -> tuple:
+        """Contacts to stop on, seen from ``view``, the pose the move goes to (where they would occur)."""
+        base = self.model.tool or self.hint
+        out = []
+        for rel in self._rels(sit, hint=True):
+            k, s, _, _ = self._contact_frame(rel, view, base)
+            out.append(ir.Guard(rel.text, k, s * FORCE))
+        return tuple(out)
+
+    def i_RealiserC(self, ins: ast.RealiserC) -> list:
+        kw = self._kw(ins)
+        try:
+            rels = self._rels(ins.contact)
+            maintained = self._maintained(ins.maintenir.situation if ins.maintenir else None, self.model.tool)
+        except _Unknown:
+            self.diags.error("E903", "REALISER-C needs the mover's pose before the program runs, to compute its "
+                             "contact parameters (§4.3.2); it is known only at run time here", ins.span,
+                             help="precede it with a REALISER-S whose situation fixes the pose")
+            self.model.forget_mover()
+            return []
+        sol = solve(rels)
+        if not sol.ok:
+            self._inconsistent(sol, ins.contact, ins)
+            return []
+        rel = rels[0]
+        tool0 = self.model.tool
+        tr1 = sol.motion
+        tool1 = concat(tool0, tr1.pose())
+        out = []
+        seek, rotation = self._seek(ins, rel, tool1)
+        if not maintained:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
+            tr2 = Pose.from_translation(-2.0 * self.inc_mm * (tool1.R @ seek))
+            approach = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
+            guards = self._guards(ins.garde.situation, concat(tool0, approach.pose())) if ins.garde else ()
+            saved = self.model.copy()
+            out.append(self._frame_move(approach, kw, solved=ir.Solved(approach.pose(), "approach"),
+                                        speed=SPEED_APPROACH, mode="CARTESIEN", guards=guards))
+            start = self.model.tool
+            self.model = saved  # the model follows TR1, the nominal outcome of the whole instruction
+        else:
+            start = tool0
+        out.append(self._primitive(ins, rel, rels, sol, start, seek, rotation, maintained, kw))
+        if ins.effort is not None:
+            conds = tuple((ir.SENSORS.index(c.left.axis), self.expr(c.right)) for c in ins.effort.conditions)
+            out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * self.inc_mm, **kw))
+        return out
+
+    def _seek(self, ins, rel: Rel, tool1: Pose) -> tuple[np.ndarray, tuple | None]:
+        """The direction (tool frame) the contact is sought along, and an imposed rotation (axis, point),
+        seen from the pose ``tool1`` the contact is solved at."""
+        if ins.suivant is not None:
+            d = ins.suivant.direction
+            if not ast.is_rotation(d):
+                return normalize(self._in_tool(d.vector, tool1)), None
+            if isinstance(d, ast.DirAxis):
+                point, vector = d.point, d.vector
+            elif isinstance(d.axis, ast.MakeAxe):
+                point, vector = d.axis.point, d.axis.vector
+            else:
+                point, vector = d.axis, d.axis  # a named axis: its point and its direction
+            axis = normalize(self._in_tool(vector, tool1))
+            return self._principal_seek(rel, tool1), (axis, self._in_tool(point, tool1, point=True))
+        return self._principal_seek(rel, tool1), None
+
+    def _principal_seek(self, rel: Rel, tool: Pose) -> np.ndarray:
+        k, s, _, _ = self._contact_frame(rel, tool)
+        return -s * np.eye(3)[k]
+
+    def _in_tool(self, e: ast.Expr, tool_fixed: Pose, *, point: bool = False) -> np.ndarray:
+        """A vector (or a point) in the tool frame. Literal vectors are in the tool frame already, like the
+        sensor's readings; an entity of the mover moves with the tool, so its tool coordinates are the
+        current ones; any other entity is seen from the tool pose ``tool_fixed``."""
+        if isinstance(e, ast.Var) and e.name.key not in self.typed.variables:
+            ent = self.typed.entities[e.name.span]
+            owner = self._owner(ent)
+            moving = owner in self.model.mover_keys()
+            pose = self._pose_of(owner, moving)
+            ref = self.model.tool if moving else tool_fixed
+            if point:
+                return ref.inverse().apply(pose.apply(ent.point))
+            return ref.R.T @ (pose.R @ (ent.vector if isinstance(ent, Feature) else ent.value))
+        v = ir.constant(self.expr(e))
+        if not isinstance(v, np.ndarray):
+            raise _NotConstant(e)
+        return np.asarray(v, float)
+
+    def _primitive(self, ins, rel: Rel, rels, sol: Solution, start: Pose, seek, rotation, maintained, kw):
+        kind = {"point-plane": "point-plane", "line-plane": "line-plane", "plane-plane": "plane-plane",
+                "plane-point": "point-plane", "plane-line": "line-plane"}[rel.type]
+        # The mover's feature where the primitive starts.
+        a_start = rel.a.moved(Motion.from_pose(concat(self.model.tool.inverse(), start), np.zeros(3)))
+        k_axis = int(np.argmax(np.abs(seek)))
+        threshold = FORCE if seek[k_axis] < 0 else -FORCE  # fcorf: > 0 moves against its axis
+        seek_world = start.R @ seek
+        if rel.type in ("plane-point", "plane-line"):
+            p_m, q_f, normal = rel.b.point, a_start.point, a_start.direction
+        else:
+            p_m, q_f, normal = a_start.point, rel.b.point, rel.b.direction
+        dn = float(np.dot(normal, seek_world))
+        dist = abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > 1e-9 else 0.0
+        dis_max = max(2.0 * dist, 2.0 * self.inc_mm)
+        irot = None
+        if kind == "line-plane":
+            line = a_start.direction if rel.type == "line-plane" else rel.b.direction
+            j = int(np.argmax(np.abs(start.R.T @ line)))
+            irot = {0: 1 if j == 2 else 2, 1: 3 if j == 2 else 4, 2: 5 if j == 1 else 6}[k_axis]
+        rotation_frame = np.zeros(3)
+        origin = start.t
+        if rel.type in ("plane-plane", "plane-point", "plane-line"):
+            pp = a_start.point
+            nn = a_start.direction
+            rotation_frame = start.inverse().apply(origin - float(np.dot(origin - pp, nn)) * nn)
+        elif rel.type == "line-plane":
+            rotation_frame = start.inverse().apply(a_start.point + float(np.dot(origin - a_start.point,
+                                                                                   a_start.direction)) * a_start.direction)
+        rot_axis = rot_point = None
+        if rotation is not None:
+            rot_axis, rot_point = rotation
+            dis_max = self._rotation_range(rel, start, rot_axis, rot_point)
+        self.model.move(sol.motion.pose())
+        return ir.Contact(kind=kind, direction=seek, axis=k_axis, sensor=k_axis, threshold=threshold,
+                          dis_max=dis_max, eps=EPS, irot=irot, rotation_frame=rotation_frame, rotation=rot_axis,
+                          rotation_point=rot_point, moment_limit=MOMENT, maintained=maintained,
+                          suivant=ins.suivant is not None, mover=self._mover_names(), solved=self._solved(sol),
+                          model_after=self._model_after(), **kw)
+
+    def _rotation_range(self, rel: Rel, start: Pose, axis_tool, point_tool) -> float:
+        """Twice the nominal angle about an imposed axis that makes the contact (radians), at least
+        twice the angular uncertainty."""
+        axis_w, point_w = start.R @ axis_tool, start.apply(point_tool)
+        a0 = rel.a.moved(Motion.from_pose(concat(self.model.tool.inverse(), start), np.zeros(3)))
+        best, best_err = 0.0, math.inf
+        for theta in np.linspace(-math.pi / 2, math.pi / 2, 1801):
+            m = Motion(axis_angle_to_matrix(axis_w, float(theta)), point_w, np.zeros(3))
+            r = relation_residual(replace(rel, a=a0), m)
+            err = r.distance + r.angle * 100.0
+            if err < best_err:
+                best, best_err = float(theta), err
+        return max(2.0 * abs(best), 2.0 * math.radians(self.inc_deg))
+
+    def i_SupprimerC(self, ins: ast.SupprimerC) -> list:
+        kw = self._kw(ins)
+        try:
+            rels = self._rels(ins.contact)
+            maintained = self._maintained(ins.maintenir.situation if ins.maintenir else None, self.model.tool)
+        except _Unknown:
+            self.diags.error("E903", "SUPPRIMER-C needs the mover's pose before the program runs", ins.span)
+            self.model.forget_mover()
+            return []
+        tool = self.model.tool
+        if ins.suivant is not None and not ast.is_rotation(ins.suivant.direction):
+            away = normalize(self._in_tool(ins.suivant.direction.vector, tool))
+        else:
+            away = -self._principal_seek(rels[0], tool)
+        distance = 2.0 * self.inc_mm
+        motion = Pose.from_translation(tool.R @ away * distance)
+        self.model.move(motion)
+        return [ir.BreakContact(direction=away, distance=distance, maintained=maintained, mover=self._mover_names(),
+                                solved=ir.Solved(motion, "retreat"), model_after=self._model_after(), **kw)]
+
+    # == the other instructions ====================================================================
+    def i_RealiserS(self, ins: ast.RealiserS) -> list:
+        return self._reach(ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE", via=ins.via, garde=ins.garde)
+
+    def i_Saisir(self, ins: ast.Saisir) -> list:
+        kw = self._kw(ins)
+        out = self._reach(ins.situation, ins, speed=SPEED_APPROACH, mode="CARTESIEN")
+        obj: Solid = self.typed.grasped[ins.span]
+        out.append(ir.Gripper(action=ins.gripper_action, **kw))
+        self.model.grasp(obj.path[0])
+        out.append(ir.Bind(obj=obj.name, to=self.tool_name, **kw))
+        return out
+
+    def i_Lacher(self, ins: ast.Lacher) -> list:
+        kw = self._kw(ins)
+        out = [ir.Gripper(action=ins.gripper_action, **kw)]
+        key = self.model.release()
+        if key is not None:
+            out.append(ir.Unbind(obj=self.model.names[key], from_=self.tool_name, **kw))
+        return out + self._reach(ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE")
+
+    def i_Corriger(self, ins: ast.Corriger) -> list:
+        kw = self._kw(ins)
+        d = ins.suivant.direction
+        rotation = ast.is_rotation(d)
+        if rotation:
+            point, vector = (d.point, d.vector) if isinstance(d, ast.DirAxis) else (d.axis.point, d.axis.vector)
+        else:
+            point, vector = None, d.vector
+        direction = self.expr(vector)
+        amplitude = self.expr(ins.amplitude.value)
+        motion = None
+        v, a = ir.constant(direction), ir.constant(amplitude)
+        if not rotation and isinstance(v, np.ndarray) and a is not None and self.model.tool is not None:
+            motion = Pose.from_translation(self.model.tool.R @ normalize(v) * a)
+        if motion is None:
+            self.model.forget_mover()
+        else:
+            self.model.move(motion)
+        return [ir.Correct(direction=direction, amplitude=amplitude, rotation=rotation,
+                           point=self.expr(point) if point is not None else None, mover=self._mover_names(),
+                           solved=ir.Solved(motion, "correction"), model_after=self._model_after()
+                           if motion is not None else None, **kw)]
+
+    def i_VrfStatement(self, ins: ast.VrfStatement) -> list:
+        return [ir.Verify(test=self._verify(ins.situation), **self._kw(ins))]
+
+    def i_Assembler(self, ins: ast.Assembler) -> list:
+        kw = self._kw(ins)
+        solids = [self._entity(n) for n in ins.objects]
+        self.model.assemble([s.path[0] for s in solids])
+        return [ir.Bind(obj=s.name, to=solids[0].name, **kw) for s in solids[1:]]
+
+    def i_InitGeo(self, ins) -> list:
+        return []
+
+    def i_FinGeo(self, ins) -> list:
+        self.model.flush_all()
+        return [ir.WriteHistory(entries=tuple(self.model.history), **self._kw(ins))]
+
+    def i_SauvegardeBase(self, ins) -> list:
+        path = ins.path.value if ins.path else None
+        self.model.saves[path] = self.model.copy()
+        return [ir.Save(path=path, **self._kw(ins))]
+
+    def i_RestaurationBase(self, ins) -> list:
+        path = ins.path.value if ins.path else None
+        saved = self.model.saves.get(path)
+        if saved is not None:  # the solids, links and history as saved; the robot stays where it is
+            tool, saves = self.model.tool, self.model.saves
+            self.model = saved.copy()
+            self.model.tool, self.model.saves = tool, saves
+        else:  # a model written outside this program: read at run time
+            for k in list(self.model.poses):
+                self.model.poses[k] = None
+            self.model.forget_mover()
+        return [ir.Restore(path=path, **self._kw(ins))]
+
+    def i_SituationDef(self, ins) -> list:
+        return []
+
+    def i_Assign(self, ins: ast.Assign) -> list:
+        return [ir.Assign(var=ins.target.key, value=self.expr(ins.value), **self._kw(ins))]
+
+    def i_TantQue(self, ins: ast.TantQue) -> list:
+        entry = self.model.copy()
+        for _ in range(16):  # the model at the loop head: a fixpoint of "run the body once more"
+            self.model = entry.copy()
+            with _quiet(self):
+                self.block(ins.body)
+            joined = entry.join(self.model)
+            if joined.same(entry):
+                break
+            entry = joined
+        self.model = entry.copy()
+        body = self.block(ins.body)
+        self.model = entry.join(self.model)
+        self._after_loop(ins.condition)
+        return [ir.While(condition=self.expr(ins.condition), body=tuple(body), max_iterations=MAX_ITERATIONS,
+                         **self._kw(ins))]
+
+    def _after_loop(self, condition) -> None:
+        """A loop `TANTQUE (NON (VRF-SITUATION s))` ends where ``s`` holds: when ``s`` fixes the mover's
+        pose, that is where the mover is."""
+        if not (isinstance(condition, ast.Not) and isinstance(condition.operand, ast.Vrf)) or \
+                self.model.tool is not None:
+            return
+        sit = self._situation(condition.operand.situation)
+        if not isinstance(sit, (ast.Relation, ast.RelationList)):
+            return
+        try:
+            rels = self._rels(sit, hint=True)
+        except _Unknown:
+            return
+        sol = solve(rels)
+        if sol.ok and sol.dof_left == 0:
+            self.model.place_tool(concat(self.hint, sol.motion.pose()))
+
+    def i_Cond(self, ins: ast.Cond) -> list:
+        start = self.model.copy()
+        clauses = []
+        result = None
+        exhaustive = False
+        for clause in ins.clauses:
+            self.model = start.copy()
+            body = self.block(clause.body)
+            result = self.model if result is None else result.join(self.model)
+            exhaustive = clause.test is None or isinstance(clause.test, ast.TrueLit)
+            clauses.append((None if clause.test is None else self.expr(clause.test), tuple(body)))
+            if exhaustive:
+                break
+        self.model = result if exhaustive else (start if result is None else result.join(start))
+        return [ir.Cond(clauses=tuple(clauses), **self._kw(ins))]
+
+    # == expressions ===============================================================================
+    def expr(self, e: ast.Expr) -> ir.Expr:
+        if isinstance(e, ast.Number):
+            return ir.ENum(float(e.value))
+        if isinstance(e, ast.Sensor):
+            return ir.ESensor(ir.SENSORS.index(e.axis))
+        if isinstance(e, ast.TrueLit):
+            return ir.ETrue()
+        if isinstance(e, ast.Var):
+            if e.name.key in self.typed.variables:
+                return ir.EVar(e.name.key)
+            return ir.EEntityVector(entity_ref(self.typed.entities[e.name.span]))
+        if isinstance(e, ast.VectorLit):
+            return ir.EVec(self.expr(e.x), self.expr(e.y), self.expr(e.z))
+        if isinstance(e, ast.BinOp):
+            return ir.EBin(e.op, self.expr(e.left), self.expr(e.right))
+        if isinstance(e, ast.Compare):
+            return ir.ECmp(e.op, self.expr(e.left), self.expr(e.right))
+        if isinstance(e, ast.Not):
+            return ir.ENot(self.expr(e.operand))
+        if isinstance(e, ast.And):
+            return ir.EAnd(tuple(self.expr(o) for o in e.operands))
+        if isinstance(e, ast.Or):
+            return ir.EOr(tuple(self.expr(o) for o in e.operands))
+        if isinstance(e, ast.Vrf):
+            return self._verify(e.situation)
+        raise TypeError(e)  # pragma: no cover
+
+    def _verify(self, sit) -> ir.EVerify:
+        return ir.EVerify(self._relrefs(sit), self.inc_mm, math.radians(self.inc_deg))
+
+
+class _NotConstant(Exception):
+    def __init__(self, e):
+        super().__init__("not constant")
+        self.expr = e
+
+
+class _quiet:
+    """Lower without keeping diagnostics (the fixpoint runs of a loop body)."""
+
+    def __init__(self, lowerer: _Lowerer):
+        self.lowerer = lowerer
+
+    def __enter__(self):
+        self.saved = self.lowerer.diags
+        self.lowerer.diags = Diagnostics()
+
+    def __exit__(self, *exc):
+        self.lowerer.diags = self.saved
+        return False
+
