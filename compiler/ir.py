@@ -281,7 +281,7 @@ class BreakContact(Motion):
 @dataclass(frozen=True, eq=False)
 class Correct(Motion):
     """CORRIGER: a small move along ``direction`` (tool frame) by ``amplitude`` (mm), or a rotation
-    about the axis (``point`` in the tool frame, ``direction``) by ``amplitude`` radians."""
+    about the axis (``point`` in the tool frame, ``direction``) by ``amplitude`` degrees."""
 
     direction: Expr = None
     amplitude: Expr = None
@@ -485,7 +485,8 @@ def _node(n: Node, indent: int) -> list[str]:
         return [f"{head} dir {_vec(n.direction)} by {_num(n.distance)}{line}{_solved(n)}"]
     if isinstance(n, Correct):
         kind = "rotation" if n.rotation else "translation"
-        return [f"{head} {kind} {format_expr(n.direction)} by {format_expr(n.amplitude)}{line}"]
+        at = f" at {format_expr(n.point)}" if n.point is not None else ""
+        return [f"{head} {kind} {format_expr(n.direction)}{at} by {format_expr(n.amplitude)}{line}{_solved(n)}"]
     if isinstance(n, RuntimeSolve):
         return [f"{head} " + " ".join(r.text for r in n.relations) + f"{line}"]
     if isinstance(n, (Save, Restore)):

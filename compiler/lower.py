@@ -424,7 +424,9 @@ class _Lowerer:
         tr1 = sol.motion
         tool1 = concat(tool0, tr1.pose())
         out = []
-        seek, rotation = self._seek(ins, rel, tool1)
+        # the parameters are those of the pose the primitive starts from (§4.3.2 step 5): TR1∘TR2 has
+        # TR1's orientation; with MAINTENIR there is no approach, the primitive starts where the tool is
+        seek, rotation = self._seek(ins, rel, tool0 if maintained else tool1)
         if not maintained:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
             tr2 = Pose.from_translation(-2.0 * self.inc_mm * (tool1.R @ seek))
             approach = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
@@ -513,7 +515,10 @@ class _Lowerer:
         rot_axis = rot_point = None
         if rotation is not None:
             rot_axis, rot_point = rotation
-            dis_max = self._rotation_range(rel, start, rot_axis, rot_point)
+            angle = self._rotation_angle(rel, start, rot_axis, rot_point)
+            if angle < 0:  # orient the axis so that the contact is made turning positively about it
+                rot_axis, angle = -rot_axis, -angle
+            dis_max = max(2.0 * angle, 2.0 * math.radians(self.inc_deg))
         self.model.move(sol.motion.pose())
         return ir.Contact(kind=kind, direction=seek, axis=k_axis, sensor=k_axis, threshold=threshold,
                           dis_max=dis_max, eps=EPS, irot=irot, rotation_frame=rotation_frame, rotation=rot_axis,
@@ -521,19 +526,27 @@ class _Lowerer:
                           suivant=ins.suivant is not None, mover=self._mover_names(), solved=self._solved(sol),
                           model_after=self._model_after(), **kw)
 
-    def _rotation_range(self, rel: Rel, start: Pose, axis_tool, point_tool) -> float:
-        """Twice the nominal angle about an imposed axis that makes the contact (radians), at least
-        twice the angular uncertainty."""
+    def _rotation_angle(self, rel: Rel, start: Pose, axis_tool, point_tool) -> float:
+        """The signed angle (radians) about an imposed axis, from ``start``, that makes the contact."""
         axis_w, point_w = start.R @ axis_tool, start.apply(point_tool)
         a0 = rel.a.moved(Motion.from_pose(concat(self.model.tool.inverse(), start), np.zeros(3)))
-        best, best_err = 0.0, math.inf
-        for theta in np.linspace(-math.pi / 2, math.pi / 2, 1801):
-            m = Motion(axis_angle_to_matrix(axis_w, float(theta)), point_w, np.zeros(3))
-            r = relation_residual(replace(rel, a=a0), m)
-            err = r.distance + r.angle * 100.0
-            if err < best_err:
-                best, best_err = float(theta), err
-        return max(2.0 * abs(best), 2.0 * math.radians(self.inc_deg))
+        moved = replace(rel, a=a0)
+
+        def err(theta: float) -> float:
+            r = relation_residual(moved, Motion(axis_angle_to_matrix(axis_w, theta), point_w, np.zeros(3)))
+            return r.distance + r.angle * 100.0
+
+        grid = np.linspace(-math.pi / 2, math.pi / 2, 1801)  # 0.1 degree steps, then a golden-section search
+        best = float(min(grid, key=lambda t: (err(float(t)), abs(float(t)))))
+        lo, hi = best - math.pi / 1800, best + math.pi / 1800
+        g = (math.sqrt(5.0) - 1.0) / 2.0
+        for _ in range(60):
+            a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+            if err(a) <= err(b):
+                hi = b
+            else:
+                lo = a
+        return (lo + hi) / 2.0
 
     def i_SupprimerC(self, ins: ast.SupprimerC) -> list:
         kw = self._kw(ins)
@@ -577,6 +590,9 @@ class _Lowerer:
         return out + self._reach(ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE")
 
     def i_Corriger(self, ins: ast.Corriger) -> list:
+        """A small move along a direction by an amplitude (mm), or about an axis by an amplitude (degrees),
+        in the tool frame. Named entities become tool-frame constants when the pose is known; sensor
+        readings and variables stay run-time expressions, and the model then forgets the mover's pose."""
         kw = self._kw(ins)
         d = ins.suivant.direction
         rotation = ast.is_rotation(d)
@@ -584,20 +600,37 @@ class _Lowerer:
             point, vector = (d.point, d.vector) if isinstance(d, ast.DirAxis) else (d.axis.point, d.axis.vector)
         else:
             point, vector = None, d.vector
-        direction = self.expr(vector)
+        tool = self.model.tool
+        direction = self._runtime_or_tool(vector, tool)
+        where = self._runtime_or_tool(point, tool, point=True) if point is not None else None
         amplitude = self.expr(ins.amplitude.value)
-        motion = None
         v, a = ir.constant(direction), ir.constant(amplitude)
-        if not rotation and isinstance(v, np.ndarray) and a is not None and self.model.tool is not None:
-            motion = Pose.from_translation(self.model.tool.R @ normalize(v) * a)
+        c = ir.constant(where) if where is not None else np.zeros(3)
+        motion = None
+        known = (tool is not None and isinstance(v, np.ndarray) and a is not None and not isinstance(a, np.ndarray)
+                 and isinstance(c, np.ndarray) and float(np.linalg.norm(v)) > 1e-12)
+        if known and not rotation:
+            motion = Pose.from_translation(tool.R @ normalize(v) * float(a))
+        elif known:
+            R = axis_angle_to_matrix(tool.R @ normalize(v), math.radians(float(a)))
+            centre = tool.apply(c)
+            motion = Pose(R, centre - R @ centre)
         if motion is None:
             self.model.forget_mover()
         else:
             self.model.move(motion)
-        return [ir.Correct(direction=direction, amplitude=amplitude, rotation=rotation,
-                           point=self.expr(point) if point is not None else None, mover=self._mover_names(),
-                           solved=ir.Solved(motion, "correction"), model_after=self._model_after()
-                           if motion is not None else None, **kw)]
+        return [ir.Correct(direction=direction, amplitude=amplitude, rotation=rotation, point=where,
+                           mover=self._mover_names(), solved=ir.Solved(motion, "correction"),
+                           model_after=self._model_after() if motion is not None else None, **kw)]
+
+    def _runtime_or_tool(self, e: ast.Expr, tool: Pose | None, *, point: bool = False) -> ir.Expr:
+        """``e`` as a tool-frame constant when it can be computed now, else as a run-time expression."""
+        if tool is not None:
+            try:
+                return _vec(self._in_tool(e, tool, point=point))
+            except (_NotConstant, _Unknown):
+                pass
+        return self.expr(e)
 
     def i_VrfStatement(self, ins: ast.VrfStatement) -> list:
         return [ir.Verify(test=self._verify(ins.situation), **self._kw(ins))]
@@ -719,6 +752,10 @@ class _Lowerer:
 
     def _verify(self, sit) -> ir.EVerify:
         return ir.EVerify(self._relrefs(sit), self.inc_mm, math.radians(self.inc_deg))
+
+
+def _vec(v) -> ir.EVec:
+    return ir.EVec(*(ir.ENum(float(c)) for c in np.asarray(v, float)))
 
 
 class _NotConstant(Exception):

@@ -79,6 +79,11 @@ class Span(NamedTuple):
     def text(self) -> str:
         return self.file.text[self.start:self.end]
 
+    @property
+    def line(self) -> int:
+        """The line (from 1) the span starts on."""
+        return self.file.line_col(self.start)[0]
+
     def location(self) -> str:
         line, col = self.file.line_col(self.start)
         return f"{self.file.name}:{line}:{col}"

@@ -3,7 +3,9 @@
 Every instruction's nodes carry ``instr`` and ``line``; every motion carries ``mover``,
 ``transform_world`` (4×4, mm; null when known only at run time), ``method``, ``residuals``, ``dof_left``
 and ``model_after``; the top level has ``final_model``. Poses are ``{"position": [x, y, z] (mm),
-"quaternion": [w, x, y, z]}``. Floats are written in full (repr) so that two runs give the same bytes.
+"quaternion": [w, x, y, z]}``. Floats are rounded to ``DECIMALS`` places (1e-10 mm, 1e-10 rad: far
+below any tolerance, and it turns rounding noise such as 8e-17 into 0) and written by ``repr``, so two
+runs give the same bytes.
 """
 
 from __future__ import annotations
@@ -16,6 +18,18 @@ from lmobj.compiler import ir
 from lmobj.compiler.geometry import Pose
 
 FORMAT = "lmobj-ir/1"
+DECIMALS = 10
+
+
+def _rounded(x):
+    """``x`` with every float rounded to ``DECIMALS`` places (and no ``-0.0``)."""
+    if isinstance(x, float):
+        return round(x, DECIMALS) + 0.0
+    if isinstance(x, dict):
+        return {k: _rounded(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_rounded(v) for v in x]
+    return x
 
 
 def _v(a) -> list:
@@ -147,5 +161,5 @@ def to_json(program: ir.Program) -> dict:
 
 
 def emit(program: ir.Program, out, *, emit_src: bool = False) -> list:
-    out.write(json.dumps(to_json(program), indent=1, ensure_ascii=False) + "\n")
+    out.write(json.dumps(_rounded(to_json(program)), indent=1, ensure_ascii=False) + "\n")
     return []

@@ -39,6 +39,10 @@ def quat(q) -> str:
     return "QUAT(" + ", ".join(num(c) for c in np.asarray(q, float).ravel()) + ")"
 
 
+def _is_identity(p: Pose) -> bool:
+    return float(np.linalg.norm(p.t)) < 5e-7 and float(np.abs(p.R - np.eye(3)).max()) < 1e-9
+
+
 class _Names:
     """Source names to LM identifiers: accents stripped, `-` and `.` become `_`, collisions numbered."""
 
@@ -183,8 +187,10 @@ class _Writer:
 
     def n_MoveFrame(self, n: ir.MoveFrame) -> None:
         self.settings(n.speed, n.mode)
-        if n.guards:
-            self.tables([ir.Maintained(g.text, g.sensor, g.threshold, np.zeros(3)) for g in n.guards])
+        if n.guards:  # dplgarde stops when a sensor passes its threshold (no directions: nothing is kept)
+            self.max_table = max(self.max_table, len(n.guards))
+            for i, g in enumerate(n.guards, start=1):
+                self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
         if n.target is not None and n.target_frame is not None:  # frame on frame, as §3.2 writes it
             mobile = "ROBOT" if n.frame == self.program.tool_frame else self.frame(n.frame)
             goal = self.frame(n.target_frame, n.target_frame_pose)
@@ -209,6 +215,9 @@ class _Writer:
                 self.say(f"iret := dplgarde(ROBOT, {goal}, {len(n.guards)}, tabcapt, tabseuil) ;")
             else:
                 self.say(f"DEPLACER ROBOT A {goal}{via} ;")
+            return
+        if n.relative is not None and _is_identity(n.relative):
+            self.say("{ deja en situation : pas de mouvement }")
             return
         mobile = "ROBOT"
         if n.frame not in ("robot", self.program.tool_frame):
@@ -293,9 +302,14 @@ class _Writer:
     def n_Correct(self, n: ir.Correct) -> None:
         self.settings(SPEED_FINE, "CARTESIEN")
         if n.rotation:
-            self.say(f"LIER nvrep A ROBOT PAR TRANSLAT({self.expr(n.point)}, 1.000000) ;" if n.point is not None
-                     else "LIER nvrep A ROBOT ;")
-            self.say(f"DEPLACER nvrep DE ROT({self.expr(n.direction)}, {self.expr(n.amplitude)} * {num(RAD)}) ;")
+            if n.point is None:
+                self.say("LIER nvrep A ROBOT PAR IDENTITE ;")
+            elif isinstance(ir.constant(n.point), np.ndarray):
+                self.say(f"LIER nvrep A ROBOT PAR {transform(Pose.from_translation(ir.constant(n.point)))} ;")
+            else:
+                point = self.expr(n.point)
+                self.say(f"LIER nvrep A ROBOT PAR TRANSLAT({point}, NORME({point})) ;")
+            self.say(f"DEPLACER nvrep DE ROT({self.expr(n.direction)}, {self.expr(n.amplitude)}) ;")
             self.say("DELIER nvrep ;")
         else:
             self.say(f"DEPLACER ROBOT DE TRANSLAT({self.expr(n.direction)}, {self.expr(n.amplitude)}) ;")

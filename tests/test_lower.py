@@ -1,0 +1,396 @@
+"""Lowering, checked for its meaning: final models, contact parameters computed by hand (thesis
+§4.3.2), the §3.2 low-level forms, control flow, determinism and atomic output."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, ROOT
+from lmobj.compiler.pipeline import compile_program
+
+ANNEXE = EXAMPLES / "annexe-a"
+
+
+def ir_of(path: Path, **kw) -> dict:
+    result = compile_program(path, target="ir", **kw)
+    assert result.ok, [(d.code, d.message, d.span and d.span.line) for d in result.diagnostics]
+    return json.loads(result.output)
+
+
+def lm_of(path: Path, **kw) -> str:
+    result = compile_program(path, target="lm", **kw)
+    assert result.ok, [(d.code, d.message) for d in result.diagnostics]
+    return result.output
+
+
+def write(tmp_path: Path, world: str, program: str) -> Path:
+    (tmp_path / "p.lmw").write_text(world, encoding="utf-8")
+    path = tmp_path / "p.lmo"
+    path.write_text(program, encoding="utf-8")
+    return path
+
+
+# -- rotations written out, independent of lmobj.compiler.geometry -------------------------------
+
+def rx(deg):
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def ry(deg):
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rz(deg):
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def rodrigues(axis, rad):
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(rad) * K + (1 - math.cos(rad)) * K @ K
+
+
+def quat_to_matrix(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+CORNER_R = rz(20)
+CORNER_T = np.array([450.0, -150.0, 10.0])
+
+
+def in_corner(pose: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A world pose of the IR seen from the corner's frame: (rotation, position)."""
+    R = quat_to_matrix(pose["quaternion"])
+    t = np.array(pose["position"])
+    return CORNER_R.T @ R, CORNER_R.T @ (t - CORNER_T)
+
+
+# -- Annexe A: both programs end with the cube in the corner ---------------------------------------
+
+@pytest.mark.parametrize("program", ["planifie.lmo", "simplifie.lmo"])
+def test_annexe_a_final_model(program):
+    final = ir_of(ANNEXE / program)["final_model"]
+    R, c = in_corner(final["bloc"])
+    assert np.allclose(c, [20, 20, 20], atol=1e-6), c
+    assert np.allclose(R, np.eye(3), atol=1e-6), R  # axes parallel to the corner's
+
+
+def contacts(program: dict) -> list[dict]:
+    return [n for n in program["instructions"] if n["node"] == "Contact"]
+
+
+def test_annexe_a_planner_contact_parameters_by_hand():
+    """Each REALISER-C of the planner's version (Annexe A), its §4.3.2 parameters worked out here from
+    the world file's numbers, step by step, with the nominal outcome of each step."""
+    ir = ir_of(ANNEXE / "planifie.lmo")
+    got = contacts(ir)
+    assert [c["line"] for c in got] == [9, 11, 14, 17, 20, 23]
+    FLIP = rx(180)  # the tool frame is r-prise0: 20 mm above the cube's centre, z into the cube
+    grasp = np.array([0.0, 0.0, 20.0])
+    P1, P2, P3 = np.array([-20.0, -20, -20]), np.array([-20.0, 20, -20]), np.array([20.0, -20, 20])
+
+    def tool(v, R):  # a corner-frame vector in the tool frame
+        return FLIP.T @ R.T @ v
+
+    def axis_of(v):  # §4.3.2: translate along the principal component's axis
+        k = int(np.argmax(np.abs(v)))
+        return np.sign(v[k]) * np.eye(3)[k]
+
+    def tool_point(p):  # a point of the cube in the tool frame
+        return FLIP.T @ (p - grasp)
+
+    def expect(c, kind, direction, sensor, threshold, dis_max, irot=None, keep=()):
+        assert c["kind"] == kind
+        assert np.allclose(c["direction"], direction, atol=1e-6), (c["line"], c["direction"], direction)
+        assert c["sensor"] == sensor and c["threshold"] == threshold, c["line"]
+        assert c["dis_max"] == pytest.approx(dis_max, abs=1e-5), c["line"]
+        assert c["eps"] == 3.0
+        assert c["irot"] == irot, c["line"]
+        assert [(m["sensor"], m["threshold"]) for m in c["maintained"]] == list(keep), c["line"]
+
+    # step 1: the tool on r1, so the cube's frame is r1 with the grasp undone
+    R = rz(3) @ ry(-4) @ rx(2)
+    c = np.array([26.0, 26, 28])
+    # step 2: P1 down onto B1 along V1 = (0 0 -1); approach stops 2 × INCERTITUDE short
+    z1 = (c + R @ P1)[2]
+    seek = tool(np.array([0.0, 0, -1]), R)
+    approach = ir["instructions"][[n["line"] for n in ir["instructions"]].index(9)]
+    assert approach["node"] == "MoveFrame" and approach["speed"] == 0.2 and approach["mode"] == "CARTESIEN"
+    assert np.allclose(approach["relative"]["position"], seek * (z1 - 2.0), atol=1e-6)
+    expect(got[0], "point-plane", seek, "Fz", -15.0, 2 * 2.0)  # Fz, moving along +z of the tool
+    c = c - [0, 0, z1]
+    # step 3: about the axis through P1 along V2 = (-1 0 0) until A1 (P2 → P1) is horizontal
+    p1 = c + R @ P1
+    d = R @ (P1 - P2)
+    phi = math.atan(-d[2] / d[1])  # about +x: (Rx(φ) d)_z = sin φ d_y + cos φ d_z = 0
+    assert abs(math.degrees(phi)) < 5
+    expect(got[1], "line-plane", axis_of(tool(np.array([0.0, 0, -1]), R)), "Fz", -15.0, 2 * abs(phi), irot=5,
+           keep=[("Fz", -15.0)])  # translation on Z, the line's main component Y
+    # the axis is oriented so that the contact is made turning positively about it (V2 by -φ)
+    assert np.allclose(got[1]["rotation"]["axis"], np.sign(-phi) * tool(np.array([-1.0, 0, 0]), R), atol=1e-6)
+    assert np.allclose(got[1]["rotation"]["point"], tool_point(P1), atol=1e-6)
+    # the model follows TR1, the solver's motion for (arête-A1 SUR face-B1) alone (SPEC §4): the least
+    # rotation that lays A1 on B1 (about d × its projection), about P1, the edge's point nearest to
+    # where its line meets the plane; SUIVANT only says how the robot gets there
+    flat = np.array([d[0], d[1], 0.0])
+    axis = np.cross(d, flat)
+    Q = rodrigues(axis, math.acos(np.dot(d, flat) / np.linalg.norm(d) / np.linalg.norm(flat)))
+    R, c = Q @ R, p1 + Q @ (c - p1)
+    # step 4: about the axis through P1 along A1 until F1 (normal -z of the cube) faces down
+    p1, a1 = c + R @ P1, R @ (P1 - P2) / 40
+    n = R @ np.array([0.0, 0, -1])
+    psi = math.atan2(np.dot(np.cross(n, [0, 0, -1]), a1), np.dot(n, [0, 0, -1]))
+    expect(got[2], "plane-plane", axis_of(tool(np.array([0.0, 0, -1]), R)), "Fz", -15.0, 2 * abs(psi),
+           keep=[("Fz", -15.0)])
+    assert np.allclose(got[2]["rotation"]["axis"], np.sign(psi) * tool(a1, R), atol=1e-6)
+    assert np.allclose(got[2]["rotation"]["point"], tool_point(P1), atol=1e-6)
+    Q = rodrigues(a1, psi)
+    R, c = Q @ R, p1 + Q @ (c - p1)
+    assert c[2] == pytest.approx(20.0, abs=1e-6)
+    # step 5: along V3 = (-1 0 0) until A2 (vertical, through P2) is on the wall B2 (x = 0)
+    x2 = (c + R @ P2)[0]
+    seek = tool(np.array([-1.0, 0, 0]), R)
+    expect(got[3], "line-plane", seek, "Fx", 15.0, 2 * x2, irot=1, keep=[("Fz", -15.0)])  # on X, line Z
+    c = c - [x2, 0, 0]
+    # step 6: about the vertical axis A2 through P2 until F2 (normal -x of the cube) faces B2
+    p2 = c + R @ P2
+    n = R @ np.array([-1.0, 0, 0])
+    omega = math.atan2(np.cross(n, [-1, 0, 0])[2], np.dot(n, [-1, 0, 0]))
+    expect(got[4], "plane-plane", axis_of(tool(np.array([-1.0, 0, 0]), R)), "Fx", 15.0, 2 * abs(omega),
+           keep=[("Fz", -15.0), ("Fx", 15.0)])
+    assert np.allclose(got[4]["rotation"]["axis"], np.sign(omega) * tool(np.array([0.0, 0, 1]), R), atol=1e-6)
+    assert np.allclose(got[4]["rotation"]["point"], tool_point(P2), atol=1e-6)
+    Q = rz(math.degrees(omega))
+    R, c = Q @ R, p2 + Q @ (c - p2)
+    assert np.allclose(R, np.eye(3), atol=1e-9)
+    # step 7: along A1, now (0 -1 0), until P3 touches the wall B3 (y = 0)
+    y3 = (c + R @ P3)[1]
+    expect(got[5], "point-plane", tool(np.array([0.0, -1, 0]), R), "Fy", -15.0, 2 * y3,
+           keep=[("Fz", -15.0), ("Fx", 15.0)])
+    c = c - [0, y3, 0]
+    assert np.allclose(c, [20, 20, 20], atol=1e-9)
+
+
+def test_annexe_a_planner_lm_calls():
+    lm = lm_of(ANNEXE / "planifie.lmo")
+    calls = [line.strip().split("(")[0].replace("iret := ", "") for line in lm.splitlines() if "iret :=" in line]
+    assert calls == ["fcorfv", "fcorr", "fcorr", "fcorfv", "fcorr", "ctcptpl"]
+    assert lm.count("SI iret = 0 ALORS ECHEC(") == 6  # a check after every contact call
+
+
+def test_simplified_version_contacts_use_the_thesis_functions():
+    ir = ir_of(ANNEXE / "simplifie.lmo")
+    kinds = [(c["kind"], len(c["maintained"])) for c in contacts(ir)]
+    assert kinds == [("plane-plane", 0), ("plane-plane", 1), ("point-plane", 2)]
+    lm = lm_of(ANNEXE / "simplifie.lmo")
+    assert "iret := contactz(" in lm and "iret := ctctplpl(0, 15.000000," in lm
+    assert "iret := ctcptpl(1, -15.000000," in lm
+    d = contacts(ir)[0]  # step D: the rotation frame is the tool origin projected on F1
+    assert np.allclose(d["rotation_frame"], [0, 0, 40], atol=1e-6)
+
+
+def test_approach_is_tr1_then_retreat_of_twice_the_uncertainty():
+    """§4.3.2 steps 3-4: without MAINTENIR the mover first goes to TR1∘TR2, 2 mm short along the axis."""
+    ir = ir_of(ANNEXE / "simplifie.lmo")
+    body = ir["instructions"]
+    i = next(k for k, n in enumerate(body) if n["node"] == "Contact")
+    approach = body[i - 1]
+    assert approach["line"] == body[i]["line"] and approach["method"] == "approach"
+    # the contact's own motion (TR1) and the approach differ by 2 mm along the seek direction
+    tr1 = np.array(body[i]["transform_world"])
+    tr12 = np.array(approach["transform_world"])
+    tool_R = quat_to_matrix(body[i - 2]["model_after"]["pince"]["quaternion"])  # before the approach
+    seek_world = tr1[:3, :3] @ tool_R @ np.array(body[i]["direction"])  # seen from TR1's pose
+    assert np.allclose(tr12[:3, :3], tr1[:3, :3], atol=1e-9)
+    assert np.allclose(tr1[:3, 3] - tr12[:3, 3], 2.0 * seek_world, atol=1e-6)
+
+
+# -- §3.2: the low-level forms ------------------------------------------------------------------
+
+LOW_WORLD = (EXAMPLES / "bas-niveau" / "bas-niveau.lmw").read_text(encoding="utf-8")
+
+
+def body_lines(lm: str) -> list[str]:
+    lines = [line.strip() for line in lm.splitlines()]
+    start = lines.index("DEBUT")
+    return [line for line in lines[start + 1:-1] if ":= REPERE(" not in line and not line.startswith(("VITESSE",
+                                                                                                        "MODE"))]
+
+
+def test_section_3_2_frame_on_frame(tmp_path):
+    path = write(tmp_path, LOW_WORLD, "(REALISER-S (r-pointe SUR r-cible))\n(REALISER-S (r-robot SUR r-cible))\n")
+    assert body_lines(lm_of(path)) == [
+        "LIER r_pointe A ROBOT PAR TRANSLAT(VECT(0.000000, 0.000000, 1.000000), 15.000000) ;",
+        "DEPLACER r_pointe A r_cible ;",
+        "DELIER r_pointe ;",
+        "DEPLACER ROBOT A r_cible ;",
+    ]
+
+
+def test_section_3_2_frame_and_transformation(tmp_path):
+    path = write(tmp_path, LOW_WORLD, "(REALISER-S (r-pointe (TRANSLAT (0 1 0) 10)))\n"
+                                      "(REALISER-S (r-robot (ROT (0 0 1) 30)))\n")
+    assert body_lines(lm_of(path)) == [
+        "LIER r_pointe A ROBOT PAR TRANSLAT(VECT(0.000000, 0.000000, 1.000000), 15.000000) ;",
+        "DEPLACER r_pointe DE TRANSLAT(VECT(0.000000, 1.000000, 0.000000), 10.000000) ;",
+        "DELIER r_pointe ;",
+        "DEPLACER ROBOT DE ROT(VECT(0.000000, 0.000000, 1.000000), 30.000000) ;",
+    ]
+
+
+def test_section_3_2_joint_coordinates(tmp_path):
+    path = write(tmp_path, LOW_WORLD, "(REALISER-S (10 20 95 -5 65 30))\n")
+    assert body_lines(lm_of(path)) == [f"DEPLACER-AXE {i} A {v:.6f} ;" for i, v in
+                                       enumerate([10, 20, 95, -5, 65, 30], start=1)]
+
+
+def test_frame_and_transformation_moves_the_frame_in_its_own_axes(tmp_path):
+    """(r-pointe (ROT z 90)): r-pointe turns about its own z, through its own origin, 15 mm ahead."""
+    path = write(tmp_path, LOW_WORLD, "(REALISER-S (r-robot SUR r-cible))\n(REALISER-S (r-pointe (ROT (1 0 0) 90)))\n")
+    final = ir_of(path)["final_model"]["pince"]
+    R = quat_to_matrix(final["quaternion"])
+    tool0 = quat_to_matrix([0, 1, 0, 0])  # r-cible
+    assert np.allclose(R, tool0 @ rx(90), atol=1e-9)
+    pointe = np.array([400.0, 0, 200]) + tool0 @ [0, 0, 15]  # fixed by the rotation about its origin
+    assert np.allclose(np.array(final["position"]) + R @ [0, 0, 15], pointe, atol=1e-9)
+
+
+# -- control flow ------------------------------------------------------------------------------
+
+def test_chamfer_loop_keeps_its_structure_with_run_time_verify_and_sensor_correction():
+    ir = ir_of(EXAMPLES / "goujon" / "goujon.lmo")
+    loop = next(n for n in ir["instructions"] if n["node"] == "While")
+    assert "not" in loop["condition"] and "verify" in loop["condition"]["not"]
+    assert len(loop["condition"]["not"]["verify"]) == 3
+    (cond,) = loop["body"]
+    assert cond["node"] == "Cond" and len(cond["clauses"]) == 1
+    clause = cond["clauses"][0]
+    assert [r["relation"] for r in clause["test"]["verify"]] == ["(bout-goujon SUR zone-chanfrein)"]
+    correct, assign, again = clause["body"]
+    assert correct["node"] == "Correct" and correct["kind"] == "translation"
+    assert correct["direction"] == {"vector": [{"sensor": "Fx"}, {"sensor": "Fy"}, {"num": 0.0}]}
+    assert correct["amplitude"] == {"op": "/", "left": {"var": "i"}, "right": {"num": 2.0}}
+    assert correct["transform_world"] is None  # known only at run time
+    assert assign["node"] == "Assign" and assign["var"] == "i"
+    # after the correction the pose is unknown, but the insertion fixes all six DOF: an absolute target
+    assert again["node"] == "MoveFrame" and again["target"] is not None and again["guards"]
+    lm = lm_of(EXAMPLES / "goujon" / "goujon.lmo")
+    assert "TANTQUE (NON (VRFREL(" in lm and "DEPLACER ROBOT DE TRANSLAT(VECT(FX, FY, 0.000000), (var_i / 2.000000)) ;" in lm
+    # the model after the loop is its post-condition: the peg inserted
+    peg = ir["final_model"]["goujon"]["position"]
+    assert np.allclose(peg, [450, 100, 35], atol=1e-6)
+
+
+UNDER = """(SAISIR (r-robot SUR r-prise))
+(TANTQUE (NON (VRF-SITUATION (face-F1 SUR dessus))) FAIRE
+  (CORRIGER (face-F1 SUR dessus) (SUIVANT (0 0 -1)) (AMPLITUDE 1)))
+(REALISER-S ((face-F1 SUR dessus) (point-P1 SUR plan-table)))
+"""
+WORLD = """(ROBOT pince (OUTIL r-robot))
+(SOLIDE table FIXE (POSE (550 0 -20)) (BOITE plateau (DIMENSIONS 800 1000 40))
+  (ALIAS dessus plateau.face-zp) (PLAN plan-table (0 0 20) (0 0 1)))
+(SOLIDE bloc (POSE (350 200 20)) (BOITE corps (DIMENSIONS 40 40 40)) (ALIAS face-F1 corps.face-zm)
+  (SOMMET point-P1 (-20 -20 -20)) (REPERE r-prise (0 0 20) (0 1 0 0)))
+(SOLIDE coin FIXE (POSE (100 -300 0)) (BOITE b (DIMENSIONS 10 10 10)) (REPERE r-depot (0 0 45) (0 1 0 0)))
+"""
+
+
+def test_under_constrained_after_a_loop_is_a_run_time_solve(tmp_path):
+    path = write(tmp_path, WORLD, UNDER)
+    ir = ir_of(path)
+    solve = ir["instructions"][-1]
+    assert solve["node"] == "RuntimeSolve" and solve["line"] == 4
+    assert [r["relation"] for r in solve["relations"]] == ["(face-F1 SUR dessus)", "(point-P1 SUR plan-table)"]
+    assert ir["final_model"] is None or ir["final_model"]["bloc"] is None
+    result = compile_program(path, target="lm")
+    assert [(d.code, d.span.line) for d in result.diagnostics] == [("E901", 4)]
+    assert result.output is None
+
+
+def test_fully_constrained_after_a_loop_is_an_absolute_target(tmp_path):
+    path = write(tmp_path, WORLD, UNDER.replace("((face-F1 SUR dessus) (point-P1 SUR plan-table))",
+                                                "(r-prise SUR r-depot)"))
+    ir = ir_of(path)
+    last = ir["instructions"][-1]
+    assert last["node"] == "MoveFrame" and last["target"] is not None
+    assert np.allclose(ir["final_model"]["bloc"]["position"], [100, -300, 25], atol=1e-9)
+    assert "DEPLACER ROBOT A" in lm_of(path).splitlines()[-2]
+
+
+def test_a_branch_that_moves_makes_the_pose_unknown_after_the_cond(tmp_path):
+    program = """(SAISIR (r-robot SUR r-prise))
+(COND ((> Fz 3) (REALISER-S (r-robot (TRANSLAT (0 0 -1) 10)))))
+(REALISER-S (face-F1 SUR dessus))
+"""
+    path = write(tmp_path, WORLD, program.replace("(> Fz 3)", "(Fz > 3)"))
+    assert ir_of(path)["instructions"][-1]["node"] == "RuntimeSolve"
+    # both branches moving the same way keep the pose known
+    same = """(SAISIR (r-robot SUR r-prise))
+(COND ((Fz > 3) (REALISER-S (r-robot (TRANSLAT (0 0 -1) 10))))
+      (SINON (REALISER-S (r-robot (TRANSLAT (0 0 -1) 10)))))
+(REALISER-S (face-F1 SUR dessus))
+"""
+    path = write(tmp_path, WORLD, same)
+    assert ir_of(path)["instructions"][-1]["node"] == "MoveFrame"
+
+
+def test_lacher_after_a_branch_that_may_not_have_grasped_is_an_error(tmp_path):
+    program = """(COND ((Fz > 3) (SAISIR (r-robot SUR r-prise))))
+(LACHER (r-robot (TRANSLAT (0 0 -1) 10)))
+"""
+    path = write(tmp_path, WORLD, program)
+    result = compile_program(path, target="lm")
+    assert [(d.code, d.span.line) for d in result.diagnostics] == [("E302", 2)] and result.output is None
+    assert "on some paths" in result.diagnostics[0].message
+
+
+def test_corriger_with_constant_values_keeps_the_model(tmp_path):
+    program = """(SAISIR (r-robot SUR r-prise))
+(CORRIGER (face-F1 SUR dessus) (SUIVANT (0 1 0)) (AMPLITUDE 3))
+(CORRIGER (face-F1 SUR dessus) (SUIVANT ((0 0 0) (0 0 1))) (AMPLITUDE 90))
+"""
+    ir = ir_of(write(tmp_path, WORLD, program))
+    bloc = ir["final_model"]["bloc"]
+    # tool on r-prise: tool y = -world y, tool z = -world z; 3 mm along tool y, then 90° about tool z
+    assert np.allclose(bloc["position"], [350, 197, 20], atol=1e-9)
+    R = quat_to_matrix(bloc["quaternion"])
+    assert np.allclose(R, rz(-90), atol=1e-9)
+
+
+# -- determinism and output ------------------------------------------------------------------
+
+@pytest.mark.parametrize("target", ["lm", "ir"])
+def test_two_processes_give_identical_bytes(target, tmp_path):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"out{k}"
+        code = "import sys; from lmobj.compiler.cli import lmobjc_main; sys.exit(lmobjc_main(sys.argv[1:]))"
+        r = subprocess.run([sys.executable, "-c", code, str(ANNEXE / "planifie.lmo"), "--target", target, "-o",
+                            str(out), "-q"], capture_output=True, text=True, cwd=ROOT, timeout=120,
+                           env={"PYTHONHASHSEED": str(k), "PATH": "/usr/bin:/bin", **_keep_env()})
+        assert r.returncode == 0, r.stderr
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+
+
+def _keep_env() -> dict:
+    import os
+    return {k: v for k, v in os.environ.items() if k in ("HOME", "VIRTUAL_ENV", "LMOBJ_CACHE_DIR", "PYTHONPATH")}
+
+
+def test_emit_src_comments_name_the_source_line():
+    result = compile_program(ANNEXE / "simplifie.lmo", target="lm", emit_src=True)
+    assert "{ ligne 8: (REALISER-C (face-F1 SUR face-B1)) }" in result.output
