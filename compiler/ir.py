@@ -249,7 +249,7 @@ class Contact(Motion):
     axis: int | None = 2  # the principal axis of ``direction`` (0 x, 1 y, 2 z)
     sensor: int = 2
     threshold: float = 15.0
-    dis_max: float = 0.0  # mm (radians for a rotation)
+    dis_max: float = 0.0  # mm; radians with an imposed ``rotation`` (turned positively about that axis)
     eps: float = 3.0
     irot: int | None = None
     rotation_frame: np.ndarray = field(default_factory=lambda: np.zeros(3))  # tool frame
@@ -475,9 +475,12 @@ def _node(n: Node, indent: int) -> list[str]:
     if isinstance(n, Contact):
         extra = f" irot {n.irot}" if n.irot else ""
         rot = f" rotation {_vec(n.rotation)} at {_vec(n.rotation_point)}" if n.rotation is not None else ""
-        keep = " keep " + ",".join(f"{SENSORS[m.sensor]}:{_num(m.threshold)}" for m in n.maintained) if n.maintained else ""
+        keep = ""
+        if n.maintained:
+            keep = " keep " + ",".join(f"{SENSORS[m.sensor]}:{_num(m.threshold)}" for m in n.maintained)
         return [f"{head} {n.kind} dir {_vec(n.direction)} sensor {SENSORS[n.sensor]} threshold {_num(n.threshold)} "
-                f"dismax {_num(n.dis_max)} eps {_num(n.eps)}{extra}{rot} frame {_vec(n.rotation_frame)}{keep}{line}{_solved(n)}"]
+                f"dismax {_num(n.dis_max)} eps {_num(n.eps)}{extra}{rot} frame {_vec(n.rotation_frame)}{keep}"
+                f"{line}{_solved(n)}"]
     if isinstance(n, Effort):
         conds = ",".join(f"{SENSORS[s]}>{format_expr(v)}" for s, v in n.conditions)
         return [f"{head} dir {_vec(n.direction)} {conds} dismax {_num(n.dis_max)}{line}"]

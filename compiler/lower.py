@@ -510,8 +510,8 @@ class _Lowerer:
             nn = a_start.direction
             rotation_frame = start.inverse().apply(origin - float(np.dot(origin - pp, nn)) * nn)
         elif rel.type == "line-plane":
-            rotation_frame = start.inverse().apply(a_start.point + float(np.dot(origin - a_start.point,
-                                                                                   a_start.direction)) * a_start.direction)
+            along = float(np.dot(origin - a_start.point, a_start.direction))
+            rotation_frame = start.inverse().apply(a_start.point + along * a_start.direction)
         rot_axis = rot_point = None
         if rotation is not None:
             rot_axis, rot_point = rotation
@@ -536,9 +536,10 @@ class _Lowerer:
             r = relation_residual(moved, Motion(axis_angle_to_matrix(axis_w, theta), point_w, np.zeros(3)))
             return r.distance + r.angle * 100.0
 
-        grid = np.linspace(-math.pi / 2, math.pi / 2, 1801)  # 0.1 degree steps, then a golden-section search
+        step = math.radians(1.0)  # one-degree steps over ±90°, then a golden-section search about the best
+        grid = np.linspace(-math.pi / 2, math.pi / 2, 181)
         best = float(min(grid, key=lambda t: (err(float(t)), abs(float(t)))))
-        lo, hi = best - math.pi / 1800, best + math.pi / 1800
+        lo, hi = best - step, best + step
         g = (math.sqrt(5.0) - 1.0) / 2.0
         for _ in range(60):
             a, b = hi - g * (hi - lo), lo + g * (hi - lo)

@@ -84,3 +84,18 @@ def test_reference_examples_parse(doc):
         parse = parse_world if doc == "world.md" else parse_program
         parse(SourceFile.from_text(doc, text), diags)
         assert not diags.has_errors, render_human(diags.sorted()) + text
+
+
+def test_lm_doc_lists_every_form_the_target_emits():
+    """Every LM function and statement word that targets/lm.py can write is described in docs/lm.md."""
+    doc = (ROOT / "docs" / "lm.md").read_text(encoding="utf-8")
+    source = (ROOT / "targets" / "lm.py").read_text(encoding="utf-8")
+    functions = set(re.findall(r"iret := ([a-zA-Z]+)", source))
+    words = set(re.findall(r'self\.say\(f?"([A-Z][A-Z-]+)', source))
+    words |= set(re.findall(r"\b(TRANSLAT|ROT|IDENTITE|VRFREL|DIRECTION|NORME|CHARGER|ECHEC|REPERE|QUAT|VECT)\(",
+                            source))
+    assert functions >= {"fcorf", "fcorfv", "ctcptpl", "ctctdrpl", "ctctplpl", "fcorr", "effort", "sprctct"}
+    missing = sorted(f for f in functions | words if f not in doc)
+    assert not missing, f"docs/lm.md does not describe {missing}"
+    for generated in ("drteplIJ", "contactK"):
+        assert generated in doc

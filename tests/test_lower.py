@@ -288,7 +288,8 @@ def test_chamfer_loop_keeps_its_structure_with_run_time_verify_and_sensor_correc
     # after the correction the pose is unknown, but the insertion fixes all six DOF: an absolute target
     assert again["node"] == "MoveFrame" and again["target"] is not None and again["guards"]
     lm = lm_of(EXAMPLES / "goujon" / "goujon.lmo")
-    assert "TANTQUE (NON (VRFREL(" in lm and "DEPLACER ROBOT DE TRANSLAT(VECT(FX, FY, 0.000000), (var_i / 2.000000)) ;" in lm
+    assert "TANTQUE (NON (VRFREL(" in lm
+    assert "DEPLACER ROBOT DE TRANSLAT(VECT(FX, FY, 0.000000), (var_i / 2.000000)) ;" in lm
     # the model after the loop is its post-condition: the peg inserted
     peg = ir["final_model"]["goujon"]["position"]
     assert np.allclose(peg, [450, 100, 35], atol=1e-6)

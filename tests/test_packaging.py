@@ -3,6 +3,7 @@ virtual environment with only that wheel installed checks an example from outsid
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import venv
@@ -12,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from conftest import EXAMPLES, ROOT
+from test_golden import same_up_to_rounding
 
 
 @pytest.fixture(scope="module")
@@ -56,5 +58,15 @@ def test_wheel_in_a_fresh_venv(wheel, tmp_path):
                        cwd=outside, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.startswith(f"ok: {example}")
+    # the README's main command, from the installed wheel: the LM it writes is the reviewed golden
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    main = re.findall(r"```sh\n(.*?)\n```", readme, re.S)[0]
+    assert main == "pip install . && lmobjc examples/annexe-a/simplifie.lmo -o simplifie.lm"
+    (outside / "examples").symlink_to(EXAMPLES)
+    r = subprocess.run([str(bindir / "lmobjc"), *main.split("&& lmobjc ")[1].split()], capture_output=True,
+                       text=True, cwd=outside, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    golden = ROOT / "tests" / "golden" / "annexe-a" / "simplifie.lm"
+    assert same_up_to_rounding(golden.read_text(encoding="utf-8"), (outside / "simplifie.lm").read_text(encoding="utf-8"))
     r = subprocess.run([str(bindir / "lmobj"), "--version"], capture_output=True, text=True, cwd=outside, timeout=60)
     assert r.returncode == 0 and r.stdout.startswith("lmobj 0.1.0")
