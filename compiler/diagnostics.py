@@ -100,6 +100,7 @@ CODES: dict[str, str] = {
     "W003": "polyhedron is not convex",
     "W004": "model restored from a file not written by this program",
     "W005": "mesh file not found",
+    "W006": "contact parameters from the last known pose",
     # -- compiler bugs ----------------------------------------------------------------------------
     "E999": "internal compiler error",
 }

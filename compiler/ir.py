@@ -85,10 +85,11 @@ class EntityRef:
 
     name: str  # qualified
     solid: str | None
-    kind: str  # point | line | axis | plane
+    kind: str  # point | line | axis | plane | frame
     real: bool
-    point: np.ndarray
+    point: np.ndarray  # a frame's origin
     direction: np.ndarray | None
+    quaternion: np.ndarray | None = None  # a frame's orientation (w, x, y, z)
 
 
 @dataclass(frozen=True, eq=False)

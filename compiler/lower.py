@@ -53,6 +53,9 @@ def lower(typed: TypedProgram, diags: Diagnostics) -> ir.Program:
 
 
 def entity_ref(e: Entity) -> ir.EntityRef:
+    if isinstance(e, Frame):
+        return ir.EntityRef(e.qualified, e.solid.name if e.solid is not None else None, "frame", False, e.pose.t,
+                            None, e.pose.quaternion())
     kind = {"SOMMET": "point", "POINT": "point", "ARETE": "line", "DROITE": "line", "AXE": "axis", "FACE": "plane",
             "PLAN": "plane", "VECTEUR": "vector"}[e.kind.value]
     if isinstance(e, Feature):
@@ -70,6 +73,7 @@ class _Lowerer:
         self.tool_name = self.robot.tool.name
         self.inc_mm, self.inc_deg = world.uncertainty
         self.solids = [s for s in world.solids if not s.is_tool]
+        self.fixed = {s.path[0] for s in self.solids if s.is_fixed}
         names = {s.path[0]: s.name for s in world.solids}
         self.q0 = initial_configuration(world)
         tool0 = tool_pose(self.robot, self.q0)
@@ -386,11 +390,11 @@ class _Lowerer:
         k = int(np.argmax(np.abs(d)))
         return k, (1.0 if d[k] > 0 else -1.0), away, plane
 
-    def _maintained(self, sit, tool: Pose) -> tuple:
+    def _maintained(self, sit, tool: Pose, *, hint: bool = False) -> tuple:
         if sit is None:
             return ()
         out = []
-        for rel in self._rels(sit):
+        for rel in self._rels(sit, hint=hint):
             k, s, _, _ = self._contact_frame(rel, tool)
             out.append(ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k]))
         return tuple(out)
@@ -399,35 +403,62 @@ class _Lowerer:
         """Contacts to stop on, seen from ``view``, the pose the move goes to (where they would occur)."""
         base = self.model.tool or self.hint
         out = []
-        for rel in self._rels(sit, hint=True):
+        try:
+            rels = self._rels(sit, hint=True)
+        except _Unknown:
+            self.diags.error("E903", "GARDE needs the poses of its contacts before the program runs, to know which "
+                             "sensor to watch; they are known only at run time here", getattr(sit, "span", None),
+                             help="guard contacts with solids whose poses the program knows (not after "
+                                  "RESTAURATION-BASE of a model saved by another session)")
+            return ()
+        for rel in rels:
             k, s, _, _ = self._contact_frame(rel, view, base)
             out.append(ir.Guard(rel.text, k, s * FORCE))
         return tuple(out)
 
     def i_RealiserC(self, ins: ast.RealiserC) -> list:
         kw = self._kw(ins)
+        keep = ins.maintenir.situation if ins.maintenir else None
+        known = True
         try:
             rels = self._rels(ins.contact)
-            maintained = self._maintained(ins.maintenir.situation if ins.maintenir else None, self.model.tool)
-        except _Unknown:
-            self.diags.error("E903", "REALISER-C needs the mover's pose before the program runs, to compute its "
-                             "contact parameters (§4.3.2); it is known only at run time here", ins.span,
-                             help="precede it with a REALISER-S whose situation fixes the pose")
-            self.model.forget_mover()
-            return []
+            maintained = self._maintained(keep, self.model.tool)
+            tool0 = self.model.tool
+        except _Unknown as u:
+            rels = None
+            if u.moving and self.hint is not None:  # from the last known pose (after control flow)
+                try:
+                    rels = self._rels(ins.contact, hint=True)
+                    maintained = self._maintained(keep, self.hint, hint=True)
+                    tool0, known = self.hint, False
+                except _Unknown:
+                    rels = None
+            if rels is None:
+                self.diags.error("E903", "REALISER-C needs the poses of its contact before the program runs, to "
+                                 "compute its parameters (§4.3.2); they are known only at run time here", ins.span,
+                                 help="contact solids whose poses the program knows (not after RESTAURATION-BASE "
+                                      "of a model saved by another session)")
+                self.model.forget_mover()
+                return []
+            self.diags.warning("W006", "the mover's pose is known only at run time here: the contact's parameters "
+                               "are computed from its last known pose, and the contact is sought from where the "
+                               "robot is, with no approach move", ins.span,
+                               help="precede the REALISER-C with a REALISER-S that fixes the pose, or keep the "
+                                    "corrections before it small")
         sol = solve(rels)
         if not sol.ok:
             self._inconsistent(sol, ins.contact, ins)
             return []
         rel = rels[0]
-        tool0 = self.model.tool
         tr1 = sol.motion
         tool1 = concat(tool0, tr1.pose())
         out = []
         # the parameters are those of the pose the primitive starts from (§4.3.2 step 5): TR1∘TR2 has
-        # TR1's orientation; with MAINTENIR there is no approach, the primitive starts where the tool is
-        seek, rotation = self._seek(ins, rel, tool0 if maintained else tool1)
-        if not maintained:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
+        # TR1's orientation; with MAINTENIR (or an unknown pose) there is no approach, the primitive
+        # starts where the tool is
+        direct = bool(maintained) or not known
+        seek, rotation = self._seek(ins, rel, tool0 if direct else tool1)
+        if not direct:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
             tr2 = Pose.from_translation(-2.0 * self.inc_mm * (tool1.R @ seek))
             approach = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
             guards = self._guards(ins.garde.situation, concat(tool0, approach.pose())) if ins.garde else ()
@@ -436,9 +467,10 @@ class _Lowerer:
                                         speed=SPEED_APPROACH, mode="CARTESIEN", guards=guards))
             start = self.model.tool
             self.model = saved  # the model follows TR1, the nominal outcome of the whole instruction
+            rest = concat(approach.pose().inverse(), tr1.pose())  # the primitive's own motion: TR1 ∘ (TR1∘TR2)⁻¹
         else:
-            start = tool0
-        out.append(self._primitive(ins, rel, rels, sol, start, seek, rotation, maintained, kw))
+            start, rest = tool0, tr1.pose()
+        out.append(self._primitive(ins, rel, rels, sol, tool0, start, seek, rotation, maintained, kw, known, rest))
         if ins.effort is not None:
             conds = tuple((ir.SENSORS.index(c.left.axis), self.expr(c.right)) for c in ins.effort.conditions)
             out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * self.inc_mm, **kw))
@@ -473,8 +505,8 @@ class _Lowerer:
             ent = self.typed.entities[e.name.span]
             owner = self._owner(ent)
             moving = owner in self.model.mover_keys()
-            pose = self._pose_of(owner, moving)
-            ref = self.model.tool if moving else tool_fixed
+            pose = self._pose_of(owner, moving, hint=True)  # a mover's entity: the same in any tool pose
+            ref = (self.model.tool or self.hint) if moving else tool_fixed
             if point:
                 return ref.inverse().apply(pose.apply(ent.point))
             return ref.R.T @ (pose.R @ (ent.vector if isinstance(ent, Feature) else ent.value))
@@ -483,11 +515,15 @@ class _Lowerer:
             raise _NotConstant(e)
         return np.asarray(v, float)
 
-    def _primitive(self, ins, rel: Rel, rels, sol: Solution, start: Pose, seek, rotation, maintained, kw):
+    def _primitive(self, ins, rel: Rel, rels, sol: Solution, tool0: Pose, start: Pose, seek, rotation, maintained,
+                   kw, known: bool = True, rest: Pose | None = None):
+        """The contact primitive from ``start``; ``rels`` were computed with the tool at ``tool0`` (the
+        model's pose, or the last known one when ``known`` is false). ``rest`` is its nominal motion, from
+        ``start`` to where TR1 leaves the mover (world)."""
         kind = {"point-plane": "point-plane", "line-plane": "line-plane", "plane-plane": "plane-plane",
                 "plane-point": "point-plane", "plane-line": "line-plane"}[rel.type]
         # The mover's feature where the primitive starts.
-        a_start = rel.a.moved(Motion.from_pose(concat(self.model.tool.inverse(), start), np.zeros(3)))
+        a_start = rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
         k_axis = int(np.argmax(np.abs(seek)))
         threshold = FORCE if seek[k_axis] < 0 else -FORCE  # fcorf: > 0 moves against its axis
         seek_world = start.R @ seek
@@ -515,21 +551,28 @@ class _Lowerer:
         rot_axis = rot_point = None
         if rotation is not None:
             rot_axis, rot_point = rotation
-            angle = self._rotation_angle(rel, start, rot_axis, rot_point)
+            angle = self._rotation_angle(rel, tool0, start, rot_axis, rot_point)
             if angle < 0:  # orient the axis so that the contact is made turning positively about it
                 rot_axis, angle = -rot_axis, -angle
             dis_max = max(2.0 * angle, 2.0 * math.radians(self.inc_deg))
-        self.model.move(sol.motion.pose())
+        if known:
+            self.model.move(sol.motion.pose())
+            solved = self._solved(sol, rest)
+        else:  # where the contact leaves the mover is known only if the contact situation fixes it
+            if sol.dof_left == 0:
+                self.model.place_tool(concat(tool0, sol.motion.pose()))
+            solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle) for r in sol.residuals),
+                               sol.dof_left, tuple(sol.warnings))
         return ir.Contact(kind=kind, direction=seek, axis=k_axis, sensor=k_axis, threshold=threshold,
                           dis_max=dis_max, eps=EPS, irot=irot, rotation_frame=rotation_frame, rotation=rot_axis,
                           rotation_point=rot_point, moment_limit=MOMENT, maintained=maintained,
-                          suivant=ins.suivant is not None, mover=self._mover_names(), solved=self._solved(sol),
-                          model_after=self._model_after(), **kw)
+                          suivant=ins.suivant is not None, mover=self._mover_names(), solved=solved,
+                          model_after=self._model_after() if self.model.tool is not None else None, **kw)
 
-    def _rotation_angle(self, rel: Rel, start: Pose, axis_tool, point_tool) -> float:
+    def _rotation_angle(self, rel: Rel, tool0: Pose, start: Pose, axis_tool, point_tool) -> float:
         """The signed angle (radians) about an imposed axis, from ``start``, that makes the contact."""
         axis_w, point_w = start.R @ axis_tool, start.apply(point_tool)
-        a0 = rel.a.moved(Motion.from_pose(concat(self.model.tool.inverse(), start), np.zeros(3)))
+        a0 = rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
         moved = replace(rel, a=a0)
 
         def err(theta: float) -> float:
@@ -551,23 +594,38 @@ class _Lowerer:
 
     def i_SupprimerC(self, ins: ast.SupprimerC) -> list:
         kw = self._kw(ins)
+        keep = ins.maintenir.situation if ins.maintenir else None
+        tool = self.model.tool
         try:
             rels = self._rels(ins.contact)
-            maintained = self._maintained(ins.maintenir.situation if ins.maintenir else None, self.model.tool)
-        except _Unknown:
-            self.diags.error("E903", "SUPPRIMER-C needs the mover's pose before the program runs", ins.span)
-            self.model.forget_mover()
-            return []
-        tool = self.model.tool
+            maintained = self._maintained(keep, tool)
+        except _Unknown as u:
+            rels = None
+            if u.moving and self.hint is not None:  # the away direction from the last known pose
+                try:
+                    rels = self._rels(ins.contact, hint=True)
+                    maintained = self._maintained(keep, self.hint, hint=True)
+                    tool = self.hint
+                except _Unknown:
+                    rels = None
+            if rels is None:
+                self.diags.error("E903", "SUPPRIMER-C needs the poses of its contact before the program runs, to "
+                                 "know which way to move away", ins.span,
+                                 help="give the direction: (SUIVANT (x y z)), in the tool frame")
+                self.model.forget_mover()
+                return []
         if ins.suivant is not None and not ast.is_rotation(ins.suivant.direction):
             away = normalize(self._in_tool(ins.suivant.direction.vector, tool))
         else:
             away = -self._principal_seek(rels[0], tool)
         distance = 2.0 * self.inc_mm
-        motion = Pose.from_translation(tool.R @ away * distance)
-        self.model.move(motion)
+        motion = None
+        if self.model.tool is not None:
+            motion = Pose.from_translation(tool.R @ away * distance)
+            self.model.move(motion)
         return [ir.BreakContact(direction=away, distance=distance, maintained=maintained, mover=self._mover_names(),
-                                solved=ir.Solved(motion, "retreat"), model_after=self._model_after(), **kw)]
+                                solved=ir.Solved(motion, "retreat"),
+                                model_after=self._model_after() if motion is not None else None, **kw)]
 
     # == the other instructions ====================================================================
     def i_RealiserS(self, ins: ast.RealiserS) -> list:
@@ -661,9 +719,10 @@ class _Lowerer:
             tool, saves = self.model.tool, self.model.saves
             self.model = saved.copy()
             self.model.tool, self.model.saves = tool, saves
-        else:  # a model written outside this program: read at run time
+        else:  # a model written outside this program: read at run time (FIXE solids cannot have moved)
             for k in list(self.model.poses):
-                self.model.poses[k] = None
+                if k not in self.fixed:
+                    self.model.poses[k] = None
             self.model.forget_mover()
         return [ir.Restore(path=path, **self._kw(ins))]
 

@@ -70,6 +70,8 @@ def entity(e: ir.EntityRef) -> dict:
     out = {"name": e.name, "solid": e.solid, "kind": e.kind, "real": e.real, "point": _v(e.point)}
     if e.direction is not None:
         out["direction"] = _v(e.direction)
+    if e.quaternion is not None:
+        out["quaternion"] = _v(e.quaternion)
     return out
 
 

@@ -58,7 +58,7 @@ def test_bad_and_fixed_examples(code, tmp_path):
     if bad is None:
         assert "(No example:" in body, f"{code} has no bad example and does not say why"
         return
-    lowering = code.startswith("E9") and code != "E999"
+    lowering = code in LOWERING
     result = run(*bad, tmp_path, compile_=lowering)
     assert code in [d.code for d in result.diagnostics], (code, [(d.code, d.message) for d in result.diagnostics])
     assert fixed is not None, f"{code} has no fixed example"
@@ -66,6 +66,8 @@ def test_bad_and_fixed_examples(code, tmp_path):
     assert result.diagnostics == [], (code, [(d.code, d.message) for d in result.diagnostics])
 
 
+#: codes of the lower pass and the targets: their examples are compiled, not only checked
+LOWERING = {"E901", "E903", "E904", "W006"}
 LISP = re.compile(r"```lisp\n(.*?)```", re.S)
 
 

@@ -209,9 +209,9 @@ def test_approach_is_tr1_then_retreat_of_twice_the_uncertainty():
     i = next(k for k, n in enumerate(body) if n["node"] == "Contact")
     approach = body[i - 1]
     assert approach["line"] == body[i]["line"] and approach["method"] == "approach"
-    # the contact's own motion (TR1) and the approach differ by 2 mm along the seek direction
-    tr1 = np.array(body[i]["transform_world"])
+    # the approach is TR1∘TR2; the contact's own motion takes the mover from there to TR1's pose
     tr12 = np.array(approach["transform_world"])
+    tr1 = np.array(body[i]["transform_world"]) @ tr12
     tool_R = quat_to_matrix(body[i - 2]["model_after"]["pince"]["quaternion"])  # before the approach
     seek_world = tr1[:3, :3] @ tool_R @ np.array(body[i]["direction"])  # seen from TR1's pose
     assert np.allclose(tr12[:3, :3], tr1[:3, :3], atol=1e-9)
@@ -395,3 +395,48 @@ def _keep_env() -> dict:
 def test_emit_src_comments_name_the_source_line():
     result = compile_program(ANNEXE / "simplifie.lmo", target="lm", emit_src=True)
     assert "{ ligne 8: (REALISER-C (face-F1 SUR face-B1)) }" in result.output
+
+
+def test_assembled_solids_move_with_the_held_one_and_restore_brings_the_model_back():
+    ir = ir_of(EXAMPLES / "bas-niveau" / "bas-niveau.lmo")
+    body = ir["instructions"]
+    lift = next(n for n in body if n["line"] == 18)  # after (ASSEMBLER (piece couvercle)) and SAISIR piece
+    assert sorted(lift["mover"]) == ["couvercle", "piece", "pince"]
+    before = next(n for n in body if n["line"] == 13)  # the first grasp held the piece alone
+    assert sorted(before["mover"]) == ["piece", "pince"]
+    # the lid moved 40 mm up with the piece (the tool's z points down)
+    assert np.allclose(lift["model_after"]["couvercle"]["position"], [450, -150, 75], atol=1e-6)
+    # RESTAURATION-BASE "depart.lmm": every solid back where SAUVEGARDE-BASE found it, history included
+    start = {name: s["position"] for name, s in ir["solids"].items() if name != "pince"}
+    assert {name: ir["final_model"][name]["position"] for name in start} == start
+    assert ir["history"] == []
+
+
+def test_history_composes_the_moves_of_a_held_object_between_lier_and_delier():
+    ir = ir_of(EXAMPLES / "cube" / "cube.lmo")
+    assert [h.split(" ")[0] for h in ir["history"]] == ["(LIER", "(DEPLACER", "(DELIER"]
+    # one DEPLACER for the lift and the transfer together: the cube's whole displacement
+    m = ir["history"][1]
+    t = [float(x) for x in m[m.index("(TRSF (") + 7:m.index(")")].split()]
+    start, end = ir["solids"]["cube"]["position"], ir["final_model"]["cube"]["position"]
+    R = quat_to_matrix([float(x) for x in m[m.index(") (") + 3:m.rindex(")))")].split()])
+    assert np.allclose(R @ np.array(start) + t, end, atol=1e-5)
+
+
+def test_contact_after_a_loop_starts_from_the_last_known_pose(tmp_path):
+    program = """(SAISIR (r-robot SUR r-prise))
+(REALISER-S (r-robot (TRANSLAT (0 0 -1) 5)))
+(TANTQUE (Fz < 1) FAIRE (CORRIGER (face-F1 SUR dessus) (SUIVANT (0 0 1)) (AMPLITUDE 1)))
+(REALISER-C (face-F1 SUR dessus))
+"""
+    path = write(tmp_path, WORLD, program)
+    result = compile_program(path, target="ir")
+    assert [(d.code, d.span.line) for d in result.diagnostics] == [("W006", 4)]
+    body = json.loads(result.output)["instructions"]
+    contact = body[-1]
+    assert contact["node"] == "Contact" and body[-2]["node"] == "While"  # no approach move before it
+    assert contact["transform_world"] is None and contact["model_after"] is None
+    # from the last known pose: lifted 5 mm, then the loop body's correction of 1 mm down (the tool's z
+    # points down), so F1 is 4 mm above the table: seek along +z of the tool, for 2 × 4 mm at most
+    assert contact["direction"] == [0.0, 0.0, 1.0] and contact["sensor"] == "Fz" and contact["threshold"] == -15.0
+    assert contact["dis_max"] == pytest.approx(8.0)
