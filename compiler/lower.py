@@ -151,32 +151,24 @@ class _Lowerer:
     def _entity(self, name: ast.Name) -> Entity:
         return self.typed.entities[name.span]
 
-    def _rels(self, sit, *, hint: bool = False) -> list[Rel]:
-        """The relations of a situation, mover first, in the current model (raises _Unknown)."""
+    def _sides(self, sit):
+        """(relation, mover's entity, other entity) for each relation of a situation."""
         sit = self._situation(sit)
-        relations = [sit] if isinstance(sit, ast.Relation) else list(sit.relations)
         mover = self.model.mover_keys()
-        out = []
-        for r in relations:
-            left, right = self._entity(r.left), self._entity(r.right)
-            if self._owner(left) not in mover:
-                left, right = right, left
-            a = geo(left, "mover", self._pose_of(self._owner(left), True, hint))
-            b = geo(right, "fixed", self._pose_of(self._owner(right), False, hint))
-            out.append(Rel(a, b, r.span.text, r.span))
-        return out
-
-    def _relrefs(self, sit) -> tuple:
-        sit = self._situation(sit)
-        relations = [sit] if isinstance(sit, ast.Relation) else list(sit.relations)
-        mover = self.model.mover_keys()
-        out = []
-        for r in relations:
+        for r in [sit] if isinstance(sit, ast.Relation) else sit.relations:
             left, right = self._entity(r.left), self._entity(r.right)
             if self._owner(left) not in mover and self._owner(right) in mover:
                 left, right = right, left
-            out.append(ir.RelRef(r.span.text, entity_ref(left), entity_ref(right)))
-        return tuple(out)
+            yield r, left, right
+
+    def _rels(self, sit, *, hint: bool = False) -> list[Rel]:
+        """The relations of a situation, mover first, in the current model (raises _Unknown)."""
+        return [Rel(geo(a, "mover", self._pose_of(self._owner(a), True, hint)),
+                    geo(b, "fixed", self._pose_of(self._owner(b), False, hint)), r.span.text, r.span)
+                for r, a, b in self._sides(sit)]
+
+    def _relrefs(self, sit) -> tuple:
+        return tuple(ir.RelRef(r.span.text, entity_ref(a), entity_ref(b)) for r, a, b in self._sides(sit))
 
     def _model_after(self) -> tuple:
         return tuple((self.model.names[k], self.model.pose(k)) for k in sorted(self.model.mover_keys(),

@@ -191,9 +191,12 @@ class _Writer:
             self.max_table = max(self.max_table, len(n.guards))
             for i, g in enumerate(n.guards, start=1):
                 self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
-        if n.target is not None and n.target_frame is not None:  # frame on frame, as §3.2 writes it
-            mobile = "ROBOT" if n.frame == self.program.tool_frame else self.frame(n.frame)
-            goal = self.frame(n.target_frame, n.target_frame_pose)
+        if n.target is not None:
+            if n.target_frame is not None:  # frame on frame, as §3.2 writes it
+                mobile = "ROBOT" if n.frame == self.program.tool_frame else self.frame(n.frame)
+                goal = self.frame(n.target_frame, n.target_frame_pose)
+            else:  # an absolute target of the tool frame
+                mobile, goal = "ROBOT", self.target(n.target)
             if mobile != "ROBOT":
                 self.say(f"LIER {mobile} A ROBOT PAR {transform(n.frame_in_tool)} ;")
             via = ""
@@ -205,16 +208,6 @@ class _Writer:
                 self.say(f"DEPLACER {mobile} A {goal}{via} ;")
             if mobile != "ROBOT":
                 self.say(f"DELIER {mobile} ;")
-            return
-        if n.target is not None:
-            goal = self.target(n.target)
-            via = ""
-            if n.via:
-                via = " VIA " + " ".join(self.frame(f"{goal}_via{i}", p) for i, p in enumerate(n.via, start=1))
-            if n.guards:
-                self.say(f"iret := dplgarde(ROBOT, {goal}, {len(n.guards)}, tabcapt, tabseuil) ;")
-            else:
-                self.say(f"DEPLACER ROBOT A {goal}{via} ;")
             return
         if n.relative is not None and _is_identity(n.relative):
             self.say("{ deja en situation : pas de mouvement }")

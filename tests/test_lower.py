@@ -440,3 +440,11 @@ def test_contact_after_a_loop_starts_from_the_last_known_pose(tmp_path):
     # points down), so F1 is 4 mm above the table: seek along +z of the tool, for 2 × 4 mm at most
     assert contact["direction"] == [0.0, 0.0, 1.0] and contact["sensor"] == "Fz" and contact["threshold"] == -15.0
     assert contact["dis_max"] == pytest.approx(8.0)
+
+
+def test_saisir_after_a_branch_that_may_have_grasped_is_an_error(tmp_path):
+    program = """(COND ((Fz > 3) (SAISIR (r-robot SUR r-prise))))
+(SAISIR (r-robot SUR r-prise))
+"""
+    result = compile_program(write(tmp_path, WORLD, program), target="ir")
+    assert [(d.code, d.span.line) for d in result.diagnostics] == [("E301", 2)] and result.output is None
