@@ -126,7 +126,7 @@ def write_atomically(path: Path, text: str) -> None:
 
 
 def lmobj_main(argv: Sequence[str] | None = None) -> int:
-    parser = _Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds, solve situations.")
+    parser = _Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds, solve situations, run programs in simulation.")
     parser.add_argument("--version", action="version", version=f"lmobj {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     p_check = sub.add_parser("check", help="parse and type-check programs (.lmo) and worlds (.lmw)",
@@ -145,10 +145,20 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     p_solve.add_argument("--solver", choices=METHODS, default="auto")
     p_solve.add_argument("--json", action="store_true", help="print JSON")
     p_solve.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
+    p_run = sub.add_parser("run", help="compile a program and execute it in simulation (PyBullet)",
+                           description="Compile a program and execute it in PyBullet with a simulated wrist "
+                                       "force/torque sensor (SPEC §6.3). Exit 3 when a primitive fails.")
+    from lmobj.runtime.cli import add_arguments
+
+    add_arguments(p_run)
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    if args.command == "run":
+        from lmobj.runtime.cli import run_main
+
+        return run_main(args)
     if args.command == "solve":
         return _solve(args)
     results = [(f, _check_file(f, args.world, "check")) for f in args.files]

@@ -198,6 +198,8 @@ class MoveFrame(Motion):
     guards: tuple = ()
     target_frame: str | None = None  # frame on frame (§3.2): the frame ``frame`` goes onto
     target_frame_pose: Pose | None = None  # that frame's pose (world)
+    relations: tuple = ()  # RelRefs of the situation an absolute target after control flow solves: the
+    # simulator solves them again when CORRIGER has corrected the model of their fixed side
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,6 +290,8 @@ class Correct(Motion):
     amplitude: Expr = None
     rotation: bool = False
     point: Expr | None = None
+    relations: tuple = ()  # RelRefs of the corrected situation: at run time the model of their fixed
+    # side moves with the correction (the sensor found it there, §2.1)
 
 
 @dataclass(frozen=True, eq=False)

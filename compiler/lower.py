@@ -34,7 +34,7 @@ from .world import Config, Entity, Feature, Frame, Solid
 
 FORCE = 15.0  # N: contact threshold (the thesis's values, §4.3.1 examples)
 EPS = 3.0  # N: margin on the threshold
-MOMENT = 2.0  # N·m: moments below this are "cancelled" (§2.4.2)
+MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm off the rotation centre
 SPEED_TRANSFER, SPEED_APPROACH = 1.0, 0.2
 MAX_ITERATIONS = 100  # a TANTQUE stops with a failure after this many iterations (SPEC §3.3)
 _ANGLE_EPS = 1e-12
@@ -265,8 +265,8 @@ class _Lowerer:
                     solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle)
                                                                for r in sol.residuals), 0, tuple(sol.warnings))
                     return ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, guards=guards,
-                                        mover=self._mover_names(), solved=solved, model_after=self._model_after(),
-                                        **kw)
+                                        relations=self._relrefs(sit), mover=self._mover_names(), solved=solved,
+                                        model_after=self._model_after(), **kw)
         guards = self._guards(garde_sit, self.hint) if garde_sit is not None else ()
         self.model.forget_mover()
         return ir.RuntimeSolve(relations=self._relrefs(sit), mode=mode, speed=speed, guards=guards,
@@ -533,13 +533,22 @@ class _Lowerer:
             irot = {0: 1 if j == 2 else 2, 1: 3 if j == 2 else 4, 2: 5 if j == 1 else 6}[k_axis]
         rotation_frame = np.zeros(3)
         origin = start.t
+        # The turns cancel the moment about the middle of the moving feature (a real face's centroid, an
+        # edge's midpoint), where the contact's pressure centres once it is made; a virtual feature has
+        # no middle: the tool frame's projection onto it
         if rel.type in ("plane-plane", "plane-point", "plane-line"):
             pp = a_start.point
             nn = a_start.direction
-            rotation_frame = start.inverse().apply(origin - float(np.dot(origin - pp, nn)) * nn)
+            if a_start.polygon is not None:
+                rotation_frame = start.inverse().apply(np.mean(a_start.polygon, axis=0))
+            else:
+                rotation_frame = start.inverse().apply(origin - float(np.dot(origin - pp, nn)) * nn)
         elif rel.type == "line-plane":
-            along = float(np.dot(origin - a_start.point, a_start.direction))
-            rotation_frame = start.inverse().apply(a_start.point + along * a_start.direction)
+            if a_start.segment is not None:
+                rotation_frame = start.inverse().apply(np.mean(a_start.segment, axis=0))
+            else:
+                along = float(np.dot(origin - a_start.point, a_start.direction))
+                rotation_frame = start.inverse().apply(a_start.point + along * a_start.direction)
         rot_axis = rot_point = None
         if rotation is not None:
             rot_axis, rot_point = rotation
@@ -671,7 +680,7 @@ class _Lowerer:
         else:
             self.model.move(motion)
         return [ir.Correct(direction=direction, amplitude=amplitude, rotation=rotation, point=where,
-                           mover=self._mover_names(), solved=ir.Solved(motion, "correction"),
+                           relations=self._relrefs(self._situation(ins.situation)), mover=self._mover_names(), solved=ir.Solved(motion, "correction"),
                            model_after=self._model_after() if motion is not None else None, **kw)]
 
     def _runtime_or_tool(self, e: ast.Expr, tool: Pose | None, *, point: bool = False) -> ir.Expr:

@@ -98,7 +98,8 @@ def node(n: ir.Node) -> dict:
         out.update({"frame": n.frame, "frame_in_tool": pose(n.frame_in_tool), "relative": pose(n.relative),
                     "target": pose(n.target), "mode": n.mode, "speed": n.speed, "via": [pose(p) for p in n.via],
                     "guards": [{"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold}
-                               for g in n.guards]})
+                               for g in n.guards],
+                    "relations": [relation(r) for r in n.relations]})
     elif isinstance(n, ir.MoveJoints):
         out.update({"joints_deg": list(n.values), "speed": n.speed})
     elif isinstance(n, ir.Gripper):
@@ -122,7 +123,8 @@ def node(n: ir.Node) -> dict:
                     "maintained": [maintained(m) for m in n.maintained]})
     elif isinstance(n, ir.Correct):
         out.update({"kind": "rotation" if n.rotation else "translation", "direction": expr(n.direction),
-                    "amplitude": expr(n.amplitude), "point": expr(n.point) if n.point is not None else None})
+                    "amplitude": expr(n.amplitude), "point": expr(n.point) if n.point is not None else None,
+                    "relations": [relation(r) for r in n.relations]})
     elif isinstance(n, ir.RuntimeSolve):
         out.update({"relations": [relation(r) for r in n.relations], "mode": n.mode, "speed": n.speed})
     elif isinstance(n, (ir.Save, ir.Restore)):

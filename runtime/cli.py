@@ -1,0 +1,186 @@
+"""``lmobj run FILE.lmo``: compile, execute in PyBullet, report (SPEC §6.3).
+
+Exit status: 0 the program ran to its end; 1 errors in the input; 2 usage errors; 3 a primitive failed
+(the instruction's ``file:line:col`` and what failed on standard error; the report still written).
+With ``--trials N`` the program runs with seeds 0…N−1 (``--jobs`` processes) and a table of outcomes
+is printed; the exit status is 3 when any trial failed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME = 0, 1, 2, 3
+
+
+def parse_uncertainty(text: str) -> tuple[float, float]:
+    import argparse
+
+    try:
+        parts = [float(x) for x in text.split(",")]
+    except ValueError:
+        parts = []
+    if len(parts) != 2 or any(x < 0 or x != x or x == float("inf") for x in parts):
+        raise argparse.ArgumentTypeError("expected POS_MM,ANG_DEG, two non-negative numbers (e.g. 1,1)")
+    return parts[0], parts[1]
+
+
+def _displacement(text: str):
+    import argparse
+
+    name, _, rest = text.partition("=")
+    try:
+        d = tuple(float(x) for x in rest.split(","))
+    except ValueError:
+        d = ()
+    if not name or len(d) != 3:
+        raise argparse.ArgumentTypeError("expected SOLID=DX,DY,DZ (mm), e.g. coin=0,0,-20")
+    return name, d
+
+
+def add_arguments(p) -> None:
+    p.add_argument("file", type=Path, help="the program, FILE.lmo")
+    p.add_argument("--world", type=Path, metavar="W.lmw", help="the world file (as for lmobjc)")
+    p.add_argument("--gui", action="store_true", help="open a PyBullet window (default: headless)")
+    p.add_argument("--report", type=Path, metavar="RUN.json", help="write the run report (JSON), even on failure")
+    p.add_argument("--history", type=Path, metavar="FILE", help="write the measured model-update history")
+    p.add_argument("--uncertainty", type=parse_uncertainty, default=(0.0, 0.0), metavar="POS_MM,ANG_DEG",
+                   help="displace the true poses of the non-robot solids from the model by up to POS_MM in "
+                        "their support's plane and ANG_DEG about the vertical (default 0,0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the displacement and the sensor noise")
+    p.add_argument("--noise", type=float, default=0.0, metavar="N",
+                   help="standard deviation of the sensor noise, N (N·cm for the moments); default 0")
+    p.add_argument("--displace", type=_displacement, action="append", default=[], metavar="SOLID=DX,DY,DZ",
+                   help="move a solid's true pose by (DX, DY, DZ) mm from the model (repeatable): what if the "
+                        "fixture is elsewhere")
+    p.add_argument("--trials", type=int, metavar="N", help="run seeds 0…N−1 and print a success table")
+    p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes for --trials (default 1)")
+    p.add_argument("--model-dir", type=Path, metavar="DIR",
+                   help="where SAUVEGARDE-BASE writes model files (default: the program's folder)")
+    p.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
+
+
+def _compile(args):
+    from lmobj.compiler.diagnostics import render_human, render_json
+    from lmobj.compiler.pipeline import compile_program
+
+    result = compile_program(args.file, target=None, world=args.world)
+    if result.diagnostics:
+        if args.diagnostics_format == "json":
+            sys.stdout.write(render_json(result.diagnostics))
+        else:
+            sys.stderr.write(render_human(result.diagnostics))
+    if not result.ok or result.ir is None:
+        return None, (4 if result.internal_error else EXIT_INPUT)
+    return result, EXIT_OK
+
+
+def _one(args, result, seed: int):
+    from .executor import Options, format_history
+    from .run import execute
+
+    options = Options(uncertainty=args.uncertainty, seed=seed, noise=args.noise, gui=args.gui,
+                      displace=tuple(args.displace))
+    model_dir = args.model_dir if args.model_dir is not None else args.file.parent
+    report = execute(result.ir, result.world, options, model_dir=model_dir)
+    if args.report is not None:
+        from lmobj.compiler.cli import write_atomically
+
+        write_atomically(args.report, json.dumps(report.to_json(with_trace=True), indent=1) + "\n")
+    if args.history is not None:
+        from lmobj.compiler.cli import write_atomically
+
+        write_atomically(args.history, format_history(report.history))
+    return report
+
+
+def _describe_failure(report) -> str:
+    f = report.failure
+    where = f"{f['file']}:{f['line']}:{f['column']}" if f.get("line") else str(f.get("file") or "")
+    return f"{where}: error: {f['instr']} failed: {f['message']}"
+
+
+def run_main(args) -> int:
+    if args.trials is not None:
+        if args.trials < 1 or args.jobs < 1:
+            sys.stderr.write("lmobj run: error: --trials and --jobs must be at least 1\n")
+            return EXIT_USAGE
+        return _trials(args)
+    result, code = _compile(args)
+    if result is None:
+        return code
+    try:
+        report = _one(args, result, args.seed)
+    except ValueError as e:
+        sys.stderr.write(f"lmobj run: error: {e}\n")
+        return EXIT_USAGE
+    except OSError as e:
+        sys.stderr.write(f"lmobj run: error: {e}\n")
+        return EXIT_INPUT
+    if report.status != "ok":
+        sys.stderr.write(_describe_failure(report) + "\n")
+        return EXIT_RUNTIME
+    rtf = report.sim_time_s / report.wall_time_s if report.wall_time_s > 0 else float("inf")
+    print(f"ok: {args.file} ran to its end: {len(report.instructions)} instructions, "
+          f"{report.sim_time_s:.2f} s simulated in {report.wall_time_s:.2f} s ({rtf:.1f}x real time)")
+    for name, pose in sorted(report.true_final.items()):
+        pos = ", ".join(f"{v:.2f}" for v in pose["position"])
+        print(f"  {name}: ({pos}) mm")
+    return EXIT_OK
+
+
+def _trial(payload):
+    args, seed = payload
+    result = _compile_quiet(args)
+    report = _one(args, result, seed)
+    return seed, report.status, (report.failure or {}).get("message"), (report.failure or {}).get("line"), \
+        report.sim_time_s, report.wall_time_s, report.true_final
+
+
+def _compile_quiet(args):
+    from lmobj.compiler.pipeline import compile_program
+
+    return compile_program(args.file, target=None, world=args.world)
+
+
+def _trials(args) -> int:
+    result, code = _compile(args)
+    if result is None:
+        return code
+    args.report = args.history = None  # one file per trial would overwrite itself
+    seeds = list(range(args.trials))
+    rows = []
+    if args.jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            for i, row in enumerate(pool.map(_trial, [(args, s) for s in seeds])):
+                rows.append(row)
+                _progress(i + 1, len(seeds))
+    else:
+        for i, s in enumerate(seeds):
+            rows.append(_trial((args, s)))
+            _progress(i + 1, len(seeds))
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    ok = sum(r[1] == "ok" for r in rows)
+    print(f"{args.file}: uncertainty {args.uncertainty[0]:g} mm, {args.uncertainty[1]:g}°")
+    print("| seed | outcome | line | failure |")
+    print("|---:|---|---:|---|")
+    for seed, status, msg, line, *_ in rows:
+        print(f"| {seed} | {status} | {line or ''} | {msg or ''} |")
+    print(f"success: {ok}/{len(rows)} ({100.0 * ok / len(rows):.1f} %)")
+    return EXIT_OK if ok == len(rows) else EXIT_RUNTIME
+
+
+def _progress(done: int, total: int) -> None:
+    """A progress bar on a terminal; a line per tenth of the trials otherwise."""
+    if sys.stderr.isatty():
+        filled = 30 * done // total
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} trials")
+        sys.stderr.flush()
+    elif done == total or done % max(1, total // 10) == 0:
+        sys.stderr.write(f"trials: {done}/{total}\n")

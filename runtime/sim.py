@@ -1,0 +1,336 @@
+"""The simulated cell: the world's solids and the robot in PyBullet, and the wrist force/torque sensor.
+
+``SimWorld(world, client, true_poses)`` builds, in the PyBullet physics server ``client`` (metres,
+kilograms, seconds inside; millimetres and newtons outside), one body per solid of ``world`` — a
+compound of its components (BOITE → box, CYLINDRE → cylinder, POLYEDRE → convex hull), static when the
+solid is FIXE, else dynamic with the density of aluminium — at the solid's *true* pose, and the robot
+from its URDF. Conventions the rest of :mod:`lmobj.runtime` relies on:
+
+- The robot's base is free and pinned by a ``JOINT_FIXED`` constraint (pybullet 3.2.7 gives no contact
+  response to a fixed-base multibody against a static body). The arm joints are position-controlled
+  with the URDF's effort limits.
+- Only the links on the sensor's side of the wrist collide (the gripper body); the fingers are drawn, not
+  collided: the grasp is the rigid attachment of thesis §4.1.1 (a ``JOINT_FIXED`` constraint from the
+  tool link to the object at their relative pose when the gripper closes).
+- The wrist sensor reads the wrench of the contact forces PyBullet computes on the *mover* (the sensor's
+  links, the held object and what is assembled to it) from everything else, in the tool frame, about
+  the tool frame's origin: N and N·m, the force the environment exerts on the tool (so pressing down
+  along the tool's +z reads a negative Fz, §4.3.1's signed thresholds). Never from the model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lmobj.compiler.geometry import Pose, concat
+
+MM = 0.001  # metres per millimetre
+DENSITY = 2700.0  # kg/m³ (aluminium) for movable solids
+FRICTION = 0.3
+CONTACT_STIFFNESS = 5.0e4  # N/m per body
+CONTACT_DAMPING = 1.0e3  # N·s/m
+TIME_STEP = 1.0 / 500.0  # s
+
+
+def to_bullet(pose: Pose) -> tuple[list[float], list[float]]:
+    """(position m, quaternion x y z w) of a pose in mm."""
+    w, x, y, z = pose.quaternion()
+    return [float(v) * MM for v in pose.t], [float(x), float(y), float(z), float(w)]
+
+
+def from_bullet(pos, orn) -> Pose:
+    x, y, z, w = orn
+    return Pose.from_quaternion((w, x, y, z), np.asarray(pos, float) / MM)
+
+
+@dataclass
+class Body:
+    """A solid's PyBullet body. ``com2solid``: PyBullet reports the pose of the centre of mass."""
+
+    name: str
+    uid: int
+    fixed: bool
+    com2solid: Pose
+    mass: float
+
+
+@dataclass
+class RobotBody:
+    uid: int
+    arm: list[int]  # PyBullet joint indices of the arm joints, in the description's order
+    fingers: list[int]
+    tool_link: int
+    sensor_links: list[int]  # the links on the sensor's side of the wrist (they collide)
+    efforts: list[float]
+    joint_types: list[str]
+    links: list[int] = field(default_factory=list)
+
+
+def _hull_volume(verts: np.ndarray, faces) -> tuple[float, np.ndarray]:
+    """Volume and centroid of a closed polyhedron (faces counter-clockwise seen from outside)."""
+    ref = verts.mean(axis=0)
+    vol, acc = 0.0, np.zeros(3)
+    for f in faces:
+        for i in range(1, len(f) - 1):
+            a, b, c = verts[f[0]] - ref, verts[f[i]] - ref, verts[f[i + 1]] - ref
+            v = float(np.dot(a, np.cross(b, c))) / 6.0
+            vol += v
+            acc += v * (a + b + c) / 4.0
+    if abs(vol) < 1e-12:
+        return 0.0, ref
+    return abs(vol), ref + acc / vol
+
+
+class SimWorld:
+    """The world's solids and the robot in one PyBullet client (see the module docstring)."""
+
+    def __init__(self, world, client: int, true_poses: dict[str, Pose], *, gui: bool = False):
+        import pybullet as p
+
+        self.p, self.client, self.world = p, client, world
+        self.time = 0.0
+        p.resetSimulation(physicsClientId=client)
+        p.setGravity(0, 0, -9.81, physicsClientId=client)
+        p.setTimeStep(TIME_STEP, physicsClientId=client)
+        p.setPhysicsEngineParameter(numSolverIterations=80, physicsClientId=client)
+        self.bodies: dict[str, Body] = {}
+        tool = world.robot.tool
+        for solid in world.solids:
+            if solid is tool or not solid.components:
+                continue
+            self.bodies[solid.name] = self._add_solid(solid, true_poses[solid.name])
+        self.robot = self._add_robot(world.robot)
+        self.attachments: dict[str, int] = {}  # object -> constraint id (grasp and ASSEMBLER)
+        self.held: str | None = None
+
+    # -- building ----------------------------------------------------------------------------------
+    def _shape(self, c, framed: bool) -> tuple[int, float, np.ndarray]:
+        """(collision shape, volume mm³, centroid mm in the component frame); ``framed``: the shape is
+        placed at the component's pose in its solid (for the base), else at its own frame (a link)."""
+        p, cid = self.p, self.client
+        frame = dict(zip(("collisionFramePosition", "collisionFrameOrientation"), to_bullet(c.pose))) if framed else {}
+        if c.shape == "BOITE":
+            dx, dy, dz = c.size
+            uid = p.createCollisionShape(p.GEOM_BOX, halfExtents=[dx / 2 * MM, dy / 2 * MM, dz / 2 * MM],
+                                         physicsClientId=cid, **frame)
+            return uid, dx * dy * dz, np.zeros(3)
+        if c.shape == "CYLINDRE":
+            r, h = c.size
+            uid = p.createCollisionShape(p.GEOM_CYLINDER, radius=r * MM, height=h * MM, physicsClientId=cid, **frame)
+            return uid, math.pi * r * r * h, np.zeros(3)
+        verts = np.asarray(c.vertices, float)  # POLYEDRE: convex, its hull is the shape
+        uid = p.createCollisionShape(p.GEOM_MESH, vertices=(verts * MM).tolist(), physicsClientId=cid,
+                                     **frame)
+        vol, cen = _hull_volume(verts, c.faces)
+        return uid, vol, cen
+
+    def _add_solid(self, solid, solid2world: Pose) -> Body:
+        """One multibody per solid: the first component is the base, the others fixed links."""
+        p, cid = self.p, self.client
+        parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(solid.components)]
+        volumes = np.array([v for _, _, v, _ in parts])
+        centres = np.array([c.pose.apply(cen) for c, _, _, cen in parts])  # solid frame
+        centroid = np.average(centres, axis=0, weights=volumes) if volumes.sum() > 0 else np.zeros(3)
+        masses = np.zeros(len(parts)) if solid.is_fixed else DENSITY * volumes * 1e-9
+        c0, shape0, _, cen0 = parts[0]
+        links = parts[1:]
+        pos, orn = to_bullet(solid2world)
+        uid = p.createMultiBody(
+            baseMass=float(masses[0]), baseCollisionShapeIndex=shape0,
+            baseInertialFramePosition=[float(v) * MM for v in c0.pose.apply(cen0)],
+            basePosition=pos, baseOrientation=orn,
+            linkMasses=[float(m) for m in masses[1:]],
+            linkCollisionShapeIndices=[s for _, s, _, _ in links],
+            linkVisualShapeIndices=[-1] * len(links),
+            linkPositions=[to_bullet(c.pose)[0] for c, _, _, _ in links],
+            linkOrientations=[to_bullet(c.pose)[1] for c, _, _, _ in links],
+            linkInertialFramePositions=[[float(v) * MM for v in cen] for _, _, _, cen in links],
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * len(links),
+            linkParentIndices=[0] * len(links), linkJointTypes=[p.JOINT_FIXED] * len(links),
+            linkJointAxis=[[0, 0, 1]] * len(links), physicsClientId=cid)
+        for link in range(-1, len(links)):
+            p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
+                             contactDamping=CONTACT_DAMPING, linearDamping=0.0, angularDamping=0.0,
+                             physicsClientId=cid)
+        del centroid
+        com = c0.pose.apply(cen0)
+        return Body(solid.name, uid, solid.is_fixed, Pose.from_translation(com), float(masses.sum()))
+
+    def _add_robot(self, robot) -> RobotBody:
+        """The URDF on a free base pinned by a fixed constraint; arm joints position-controlled."""
+        from lmobj.compiler.robot import resolve_urdf
+
+        p, cid = self.p, self.client
+        desc = robot.description
+        path, _ = resolve_urdf(robot.urdf_spec, robot.base_dir)
+        pos, orn = to_bullet(robot.base2world)
+        uid = p.loadURDF(str(path), pos, orn, useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE,
+                         physicsClientId=cid)
+        # §: pinned base (see the module docstring); the constraint holds the base's link frame
+        com = p.getDynamicsInfo(uid, -1, physicsClientId=cid)[3]
+        pin_id = p.createConstraint(uid, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [-c for c in com], pos,
+                                    childFrameOrientation=orn, physicsClientId=cid)
+        p.changeConstraint(pin_id, maxForce=1e6, physicsClientId=cid)
+        names = {}
+        children = {}
+        parent_of = {}
+        for j in range(p.getNumJoints(uid, physicsClientId=cid)):
+            info = p.getJointInfo(uid, j, physicsClientId=cid)
+            names[info[1].decode()] = j
+            children[info[12].decode()] = j  # link name -> its index (= the joint's index)
+            parent_of[j] = info[16]
+        arm = [names[jt.name] for jt in desc.arm_joints]
+        tool_link = children.get(desc.tool_link, -1)
+        sensor_joint = next((names[n] for n in names if "ft" in n.lower() or "sensor" in n.lower()), arm[-1])
+
+        def descends(link: int, ancestor: int) -> bool:
+            while link >= 0:
+                if link == ancestor:
+                    return True
+                link = parent_of[link]
+            return False
+
+        movable = [j for j in names.values()
+                   if p.getJointInfo(uid, j, physicsClientId=cid)[2] != p.JOINT_FIXED and j not in arm]
+        sensor_links = [j for j in names.values() if descends(j, sensor_joint) and j not in movable]
+        for link in range(-1, p.getNumJoints(uid, physicsClientId=cid)):
+            if link in sensor_links:
+                p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
+                                 contactDamping=CONTACT_DAMPING, physicsClientId=cid)
+            else:  # the arm and the fingers do not collide (module docstring)
+                p.setCollisionFilterGroupMask(uid, link, 0, 0, physicsClientId=cid)
+        efforts = [jt.effort if math.isfinite(jt.effort) else 300.0 for jt in desc.arm_joints]
+        for j in list(names.values()):  # no default velocity motors fighting ours
+            p.setJointMotorControl2(uid, j, p.VELOCITY_CONTROL, force=0, physicsClientId=cid)
+        return RobotBody(uid, arm, movable, tool_link, sensor_links, efforts,
+                         [jt.type for jt in desc.arm_joints], list(names.values()))
+
+    # -- robot state ---------------------------------------------------------------------------------
+    def joint_values(self) -> np.ndarray:
+        """Measured arm joint positions (rad, m)."""
+        states = self.p.getJointStates(self.robot.uid, self.robot.arm, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    def reset_joints(self, q: np.ndarray) -> None:
+        for j, v in zip(self.robot.arm, q):
+            self.p.resetJointState(self.robot.uid, j, float(v), 0.0, physicsClientId=self.client)
+        self.command(q)
+
+    def command(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Position targets for the arm joints (held until the next command)."""
+        p = self.p
+        n = len(self.robot.arm)
+        p.setJointMotorControlArray(self.robot.uid, self.robot.arm, p.POSITION_CONTROL,
+                                    targetPositions=[float(v) for v in q],
+                                    targetVelocities=[float(v) for v in (qd if qd is not None else np.zeros(n))],
+                                    forces=self.robot.efforts, positionGains=[0.2] * n, velocityGains=[1.0] * n,
+                                    physicsClientId=self.client)
+
+    def fingers(self, closed: bool) -> None:
+        p = self.p
+        for j in self.robot.fingers:
+            info = p.getJointInfo(self.robot.uid, j, physicsClientId=self.client)
+            target = info[8] if closed else info[9]  # lower limit: closed; upper: open
+            p.setJointMotorControl2(self.robot.uid, j, p.POSITION_CONTROL, targetPosition=target,
+                                    force=info[10] if info[10] > 0 else 20.0, physicsClientId=self.client)
+
+    def link_pose(self) -> Pose:
+        """link2world of the tool link, measured."""
+        st = self.p.getLinkState(self.robot.uid, self.robot.tool_link, computeForwardKinematics=True,
+                                 physicsClientId=self.client)
+        return from_bullet(st[4], st[5])
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.p.stepSimulation(physicsClientId=self.client)
+        self.time += n * TIME_STEP
+
+    # -- solids --------------------------------------------------------------------------------------
+    def solid_pose(self, name: str) -> Pose:
+        """solid2world, true (from the simulation)."""
+        b = self.bodies[name]
+        pos, orn = self.p.getBasePositionAndOrientation(b.uid, physicsClientId=self.client)
+        return concat(b.com2solid.inverse(), from_bullet(pos, orn))
+
+    def _com_pose(self, uid: int, link: int) -> Pose:
+        if link == -1:
+            return from_bullet(*self.p.getBasePositionAndOrientation(uid, physicsClientId=self.client))
+        st = self.p.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=self.client)
+        return from_bullet(st[0], st[1])
+
+    def attach(self, obj: str, to: str | None) -> None:
+        """Weld ``obj`` at its current relative pose to the tool link (``to`` None) or to solid ``to``."""
+        p, cid = self.p, self.client
+        child = self.bodies[obj]
+        if to is None:
+            parent_uid, parent_link = self.robot.uid, self.robot.tool_link
+        else:
+            parent_uid, parent_link = self.bodies[to].uid, -1
+        pc = self._com_pose(parent_uid, parent_link)
+        cc = self._com_pose(child.uid, -1)
+        rel = concat(cc, pc.inverse())  # child COM in the parent's COM frame
+        pos, orn = to_bullet(rel)
+        cons = p.createConstraint(parent_uid, parent_link, child.uid, -1, p.JOINT_FIXED, [0, 0, 0], pos,
+                                  [0, 0, 0], parentFrameOrientation=orn, physicsClientId=cid)
+        p.changeConstraint(cons, maxForce=5e4, physicsClientId=cid)
+        self.attachments[obj] = cons
+        if to is None:
+            self.held = obj
+            self._robot_collisions(obj, False)
+
+    def detach(self, obj: str) -> None:
+        cons = self.attachments.pop(obj, None)
+        if cons is not None:
+            self.p.removeConstraint(cons, physicsClientId=self.client)
+        if self.held == obj:
+            self.held = None
+            self._robot_collisions(obj, True)
+
+    def _robot_collisions(self, obj: str, enable: bool) -> None:
+        for link in self.robot.sensor_links:
+            self.p.setCollisionFilterPair(self.robot.uid, self.bodies[obj].uid, link, -1, int(enable),
+                                          physicsClientId=self.client)
+
+    def carried(self) -> set[str]:
+        """The held object and what is assembled to it (transitively)."""
+        if self.held is None:
+            return set()
+        out, frontier = {self.held}, [self.held]
+        while frontier:
+            cur = frontier.pop()
+            for obj, cons in self.attachments.items():
+                info = self.p.getConstraintInfo(cons, physicsClientId=self.client)
+                parent_uid, child_uid = info[0], info[2]
+                names = {b.uid: n for n, b in self.bodies.items()}
+                a, b = names.get(parent_uid), names.get(child_uid)
+                for x, y in ((a, b), (b, a)):
+                    if x == cur and y is not None and y not in out:
+                        out.add(y)
+                        frontier.append(y)
+        return out
+
+    # -- the wrist sensor ----------------------------------------------------------------------------
+    def wrench(self, tool2world: Pose) -> np.ndarray:
+        """(Fx Fy Fz Mx My Mz): N and N·m, tool frame, the environment's action on the mover."""
+        p, cid = self.p, self.client
+        mover_uids = {self.bodies[n].uid for n in self.carried()}
+        force, moment = np.zeros(3), np.zeros(3)
+        origin = tool2world.t * MM
+        sources = [(self.robot.uid, link) for link in self.robot.sensor_links] + [(u, None) for u in mover_uids]
+        for uid, link in sources:
+            kw = dict(bodyA=uid, physicsClientId=cid)
+            if link is not None:
+                kw["linkIndexA"] = link
+            for c in p.getContactPoints(**kw):
+                other = c[2]
+                if other in mover_uids or other == self.robot.uid:
+                    continue
+                n = np.asarray(c[7])  # contact normal on B, pointing towards A
+                f = c[9] * n + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+                force += f
+                moment += np.cross(np.asarray(c[5]) - origin, f)
+        R = tool2world.R.T
+        return np.concatenate([R @ force, R @ moment])

@@ -1,0 +1,147 @@
+"""End-to-end runs in PyBullet (SPEC §6.3): the examples reach their goals, without and with pose
+uncertainty; failures stop at the right line with the report written; the sensor is real."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lmobj.compiler.geometry import Pose, concat
+from lmobj.compiler.pipeline import compile_program
+from lmobj.runtime.executor import Options
+from lmobj.runtime.run import execute
+
+ROOT = Path(__file__).resolve().parent.parent
+EX = ROOT / "examples"
+HERE = Path(__file__).resolve().parent / "runtime"
+
+
+def run(path: Path, tmp_path: Path, **options):
+    r = compile_program(path, target=None)
+    assert r.ok, r.diagnostics
+    return execute(r.ir, r.world, Options(**options), model_dir=tmp_path)
+
+
+def pose(d: dict) -> Pose:
+    return Pose.from_quaternion(d["quaternion"], d["position"])
+
+
+def error(a: Pose, b: Pose) -> tuple[float, float]:
+    cos = max(-1.0, min(1.0, (float(np.trace(a.R.T @ b.R)) - 1.0) / 2.0))
+    return float(np.linalg.norm(a.t - b.t)), math.degrees(math.acos(cos))
+
+
+def corner_error(report) -> tuple[float, float]:
+    """The true cube against the true corner's target: centre (20, 20, 20) in `coin`, axes parallel."""
+    coin = pose(report.true_final["coin"])
+    return error(pose(report.true_final["bloc"]), concat(Pose.from_translation([20, 20, 20]), coin))
+
+
+@pytest.mark.parametrize("program", ["simplifie", "planifie"])
+@pytest.mark.parametrize("uncertainty,seed", [((0.0, 0.0), 0), ((1.0, 1.0), 0), ((1.0, 1.0), 1)])
+def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
+    report = run(EX / "annexe-a" / f"{program}.lmo", tmp_path, uncertainty=uncertainty, seed=seed)
+    assert report.status == "ok", report.failure
+    if uncertainty != (0.0, 0.0):  # the fixture really was somewhere else
+        assert error(pose(report.true_start["coin"]), Pose.from_quaternion(
+            [0.98480775, 0, 0, 0.17364818], [450, -150, 10]))[0] > 0.05
+    dist, ang = corner_error(report)
+    assert dist < 0.5 and ang < 0.5, (dist, ang)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_goujon_inserts_the_peg_under_uncertainty(seed, tmp_path):
+    report = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=seed)
+    assert report.status == "ok", report.failure
+    corrections = [r for r in report.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
+    assert corrections, "the run shows at least one CORRIGER iteration"
+    plate, peg = pose(report.true_final["plaque"]), pose(report.true_final["goujon"])
+    tip, bottom = peg.apply([0, 0, -30]), plate.apply([0, 0, -25])
+    axis_offset = np.linalg.norm((plate.inverse().apply(peg.t))[:2])
+    assert abs(tip[2] - bottom[2]) < 0.5, tip - bottom  # at the bottom of the hole
+    assert axis_offset < 0.6  # inside it (0.5 mm clearance)
+
+
+def test_cube_is_placed(tmp_path):
+    report = run(EX / "cube" / "cube.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    dist, ang = error(pose(report.true_final["cube"]), Pose.identity().from_translation([450, 200, 25]))
+    assert dist < 1.0 and ang < 0.5
+
+
+@pytest.mark.parametrize("example", ["bas-niveau/bas-niveau", "figure-3-2/figure-3-2", "figure-3-4/figure-3-4"])
+def test_other_examples_run_to_their_end(example, tmp_path):
+    report = run(EX / f"{example}.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    r = compile_program(EX / f"{example}.lmo", target=None)
+    final = dict(r.ir.final_model)
+    # without uncertainty the run-time model ends as the compiler's (the robot reached every target). The
+    # true poses are not compared: bas-niveau restores its start model, and the figures' placements are
+    # solver cases, not stable rests (figure 3.2's block stands on a corner on an inclined edge, past the
+    # top face: released, it slides)
+    observed = report.model_final
+    for name, p in observed.items():
+        if name in final and final[name] is not None and name != r.ir.tool:
+            dist, ang = error(pose(p), final[name])
+            assert dist < 1.5 and ang < 1.0, (name, dist, ang)
+
+
+def test_sensing_is_real_force_stays_below_threshold_until_contact(tmp_path):
+    """The first REALISER-C of the simplified Annexe A (line 8): Fz is about 0 while the cube descends,
+    then passes −(15 + 3) N once it touches the floor."""
+    report = run(EX / "annexe-a" / "simplifie.lmo", tmp_path)
+    fz = [row[2 + 2] for row in report.trace if row[1] == 8]
+    k = next(i for i, v in enumerate(fz) if v <= -18.0)
+    assert k >= 5, "some steps without contact first"
+    assert all(abs(v) < 1.0 for v in fz[: k - 2]), fz[:k]
+    assert fz[k] <= -18.0
+
+
+def test_forced_failure_exits_3_at_the_line_with_the_report(tmp_path):
+    out = tmp_path / "run.json"
+    p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "annexe-a" / "simplifie.lmo"),
+                        "--displace", "coin=0,0,-20", "--report", str(out)], capture_output=True, text=True)
+    assert p.returncode == 3, p.stderr
+    assert "simplifie.lmo:8:1: error: REALISER-C failed: no contact within dis-max 4.0 mm along +z" in p.stderr
+    report = json.loads(out.read_text())
+    assert report["status"] == "failed" and report["failure"]["line"] == 8
+    assert report["instructions"][-1]["outcome"] == "failed" and report["instructions"][-1]["line"] == 8
+    assert set(report["true_final"]) >= {"bloc", "coin", "pince"}
+    assert report["true_final"]["coin"]["position"][2] == pytest.approx(-10.0, abs=1e-6)
+
+
+def test_cli_run_ok_and_usage_errors(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "cube" / "cube.lmo"),
+                        "--history", str(tmp_path / "h.txt")], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "ran to its end" in p.stdout
+    assert (tmp_path / "h.txt").read_text().splitlines()[1] == "(LIER pince cube)"
+    for bad in (["--uncertainty", "1"], ["--displace", "nowhere=1,2,3"], ["--trials", "0"]):
+        p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "cube" / "cube.lmo"), *bad],
+                           capture_output=True, text=True)
+        assert p.returncode == 2, (bad, p.stderr)
+        assert "Traceback" not in p.stderr
+
+
+def test_second_robot_from_pybullet_data(tmp_path):
+    """A KUKA iiwa (7 joints) from pybullet_data instead of the built-in arm."""
+    report = run(HERE / "kuka.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    dist, ang = error(pose(report.true_final["pince"]), Pose.from_quaternion([0, 1, 0, 0], [550, 100, 250]))
+    assert dist < 1.0 and ang < 0.5, (dist, ang)
+    dist, _ = error(pose(report.true_final["boite"]), Pose.from_translation([550, 100, 20]))
+    assert dist < 1.5
+
+
+def test_same_seed_same_run(tmp_path):
+    a = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=4).to_json(with_trace=True)
+    b = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=4).to_json(with_trace=True)
+    for d in (a, b):
+        d.pop("wall_time_s")
+    assert a == b
