@@ -61,12 +61,18 @@ def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     # the README's main command, from the installed wheel: the LM it writes is the reviewed golden
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     main = re.findall(r"```sh\n(.*?)\n```", readme, re.S)[0]
-    assert main == "pip install . && lmobjc examples/annexe-a/simplifie.lmo -o simplifie.lm"
+    assert main == ("pip install . && lmobjc examples/annexe-a/simplifie.lmo -o simplifie.lm && "
+                    "lmobj run examples/annexe-a/simplifie.lmo")
     (outside / "examples").symlink_to(EXAMPLES)
-    r = subprocess.run([str(bindir / "lmobjc"), *main.split("&& lmobjc ")[1].split()], capture_output=True,
-                       text=True, cwd=outside, timeout=120)
+    _, compile_cmd, run_cmd = [c.strip().split() for c in main.split("&&")]
+    r = subprocess.run([str(bindir / compile_cmd[0]), *compile_cmd[1:]], capture_output=True, text=True,
+                       cwd=outside, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     golden = ROOT / "tests" / "golden" / "annexe-a" / "simplifie.lm"
     assert same_up_to_rounding(golden.read_text(encoding="utf-8"), (outside / "simplifie.lm").read_text(encoding="utf-8"))
+    r = subprocess.run([str(bindir / run_cmd[0]), *run_cmd[1:]], capture_output=True, text=True, cwd=outside,
+                       timeout=300)  # the installed runtime runs it headless and prints the outcome
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ran to its end" in r.stdout and "bloc: (" in r.stdout
     r = subprocess.run([str(bindir / "lmobj"), "--version"], capture_output=True, text=True, cwd=outside, timeout=60)
     assert r.returncode == 0 and r.stdout.startswith("lmobj 0.1.0")
