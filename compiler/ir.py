@@ -131,14 +131,19 @@ def constant(e: Expr):
         a, b = constant(e.left), constant(e.right)
         if a is None or b is None:
             return None
-        if e.op == "+":
-            return a + b
-        if e.op == "-":
-            return a - b
-        if e.op == "*":
-            return a * b
-        return None if (not isinstance(b, np.ndarray) and b == 0) else a / b
+        return arith(e.op, a, b)
     return None
+
+
+def arith(op: str, a, b):
+    """``a op b`` for the infix operators (numbers or vectors); None for a division by zero."""
+    if op == "+":
+        return a + b
+    if op == "-":
+        return a - b
+    if op == "*":
+        return a * b
+    return None if (not isinstance(b, np.ndarray) and b == 0) else a / b
 
 
 # -- motions ---------------------------------------------------------------------------------------

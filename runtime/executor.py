@@ -305,16 +305,10 @@ class Executor:
         if isinstance(e, ir.ETrue):
             return True
         if isinstance(e, ir.EBin):
-            a, b = self.value(e.left), self.value(e.right)
-            if e.op == "+":
-                return a + b
-            if e.op == "-":
-                return a - b
-            if e.op == "*":
-                return a * b
-            if not isinstance(b, np.ndarray) and b == 0:
+            out = ir.arith(e.op, self.value(e.left), self.value(e.right))
+            if out is None:
                 raise RunFailure("division by zero", self.current)
-            return a / b
+            return out
         if isinstance(e, ir.ECmp):
             a, b = self.value(e.left), self.value(e.right)
             return {"<": a < b, ">": a > b, "<=": a <= b, ">=": a >= b, "=": a == b, "/=": a != b}.get(e.op, a == b)
