@@ -18,13 +18,13 @@ Prints Markdown tables for docs/performance.md.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from timing import median_wall_times, print_times  # benchmarks/timing.py
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -95,19 +95,10 @@ def steps(repeat: int) -> list[tuple[str, int, str, float]]:
 
 def whole_process(runs: int) -> dict[str, float]:
     out = Path(tempfile.mkdtemp()) / "simplifie.lm"
-    commands = {
-        "python -c pass": [sys.executable, "-c", "pass"],
-        "lmobjc simplifie.lmo -o simplifie.lm": [sys.executable, "-m", "lmobj.compiler.cli", str(SIMPLIFIED), "-o",
-                                                 str(out), "-q"],
-    }
-    subprocess.run(commands["lmobjc simplifie.lmo -o simplifie.lm"], check=True)  # fill the caches
-    times: dict[str, list[float]] = {k: [] for k in commands}
-    for _ in range(runs):
-        for name, cmd in commands.items():
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, env=dict(os.environ))
-            times[name].append(time.perf_counter() - t0)
-    return {k: statistics.median(v) for k, v in times.items()}
+    lmobjc = [sys.executable, "-m", "lmobj.compiler.cli", str(SIMPLIFIED), "-o", str(out), "-q"]
+    return median_wall_times({"python -c pass": ([sys.executable, "-c", "pass"], {}),
+                              "lmobjc simplifie.lmo -o simplifie.lm": (lmobjc, {})},
+                             runs, warm="lmobjc simplifie.lmo -o simplifie.lm")
 
 
 def main() -> None:
@@ -131,10 +122,7 @@ def main() -> None:
         print(f"| {letter or '–'} | {line} | `{head}` | {ms:.2f} | {thesis} |")
     print(f"| all | | | {total:.2f} | {sum(THESIS_MS.values())} |")
     print()
-    print("| command | median wall time (s) |")
-    print("|---|---:|")
-    for name, t in whole_process(args.runs).items():
-        print(f"| {name} | {t:.3f} |")
+    print_times(whole_process(args.runs))
 
 
 if __name__ == "__main__":

@@ -16,13 +16,13 @@ Prints a Markdown table for docs/performance.md.
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
+
+from timing import median_wall_times, print_times  # benchmarks/timing.py
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = ROOT / "examples" / "annexe-a" / "annexe-a.lmw"
@@ -94,14 +94,7 @@ def whole_process(runs: int) -> dict:
         "lmobjc --check (URDF cache off)": ([sys.executable, "-m", "lmobj.compiler.cli", "--check", "-q", example],
                                             {"LMOBJ_NO_CACHE": "1"}),
     }
-    times: dict[str, list[float]] = {k: [] for k in commands}
-    subprocess.run(commands["lmobjc --check (URDF cache warm)"][0], check=True)  # fill the caches
-    for _ in range(runs):
-        for name, (cmd, env) in commands.items():
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, env={**os.environ, **env})
-            times[name].append(time.perf_counter() - t0)
-    return {k: statistics.median(v) for k, v in times.items()}
+    return median_wall_times(commands, runs, warm="lmobjc --check (URDF cache warm)")
 
 
 def main() -> None:
@@ -117,10 +110,7 @@ def main() -> None:
         print(f"| {name} | {r['instructions']} | {r['tokens'] / r['instructions']:.1f} | {r['parse']:.3f} | "
               f"{r['check']:.3f} | {r['rate']:,.0f} |")
     print()
-    print("| command | median wall time (s) |")
-    print("|---|---:|")
-    for name, t in whole_process(args.runs).items():
-        print(f"| {name} | {t:.3f} |")
+    print_times(whole_process(args.runs))
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ def tool_pose(robot, q_deg) -> Pose:
 def initial_configuration(world) -> tuple[float, ...]:
     """The robot's start configuration: CONFIG-INITIALE, a configuration name, or all zeros."""
     from . import ast
-    from .world import Config, Kind
+    from .world import Config
 
     init = world.robot.initial_config
     if isinstance(init, tuple):

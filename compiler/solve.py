@@ -263,8 +263,12 @@ def solve_one(rel: Rel) -> Single:
         mirrored = solve_one(Rel(replace(rel.b, side="mover"), replace(rel.a, side="fixed"), rel.text, rel.span))
         return Single(mirrored.motion.inverse(), mirrored.rotation_axis, mirrored.warnings)
     a, b = rel.a, rel.b
+
+    def translation_only(warnings=()) -> Single:  # no turn needed: the smallest translation (step 3)
+        return Single(Motion(np.eye(3), a.point, _translate(a, b, kind)), None, list(warnings))
+
     if kind in ("point-point", "point-line", "point-plane"):
-        return Single(Motion(np.eye(3), a.point, _translate(a, b, kind)), None)
+        return translation_only()
     if kind == "frame-frame":
         m = Motion(b.rotation @ a.rotation.T, a.point, b.point - a.point)
         axis, angle = m.axis_angle()
@@ -275,7 +279,7 @@ def solve_one(rel: Rel) -> Single:
         target = v2 if rel.oriented or np.dot(v1, v2) >= 0 else -v2
         R, axis, angle = rotation_between(v1, target)
         if angle == 0.0:
-            return Single(Motion(np.eye(3), a.point, _translate(a, b, kind)), None)
+            return translation_only()
         if angle == np.pi:
             centre = a.point
             warnings.append(f"{rel.text}: the axes point in opposite directions; turned half a turn about an "
@@ -295,7 +299,7 @@ def solve_one(rel: Rel) -> Single:
             target = normalize(inplane)
         R, axis, angle = rotation_between(v1, target)
         if angle == 0.0 or abs(s) <= PARALLEL:
-            return Single(Motion(np.eye(3), a.point, _translate(a, b, kind)), None, warnings)
+            return translation_only(warnings)
         x = line_plane_intersection(a.point, v1, b.point, n)
         centre = _line_centre(a, x)
     elif kind == "plane-plane":
@@ -303,7 +307,7 @@ def solve_one(rel: Rel) -> Single:
         target = -n2 if rel.faces or np.dot(n1, n2) < 0 else n2
         R, axis, angle = rotation_between(n1, target)
         if angle == 0.0:
-            return Single(Motion(np.eye(3), a.point, _translate(a, b, kind)), None)
+            return translation_only()
         if angle == np.pi:
             centre = a.point
             warnings.append(f"{rel.text}: the faces look the same way; the mover is turned over (half a turn "

@@ -9,7 +9,6 @@ is printed; the exit status is 3 when any trial failed.
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -26,6 +25,26 @@ def parse_uncertainty(text: str) -> tuple[float, float]:
     if len(parts) != 2 or any(x < 0 or x != x or x == float("inf") for x in parts):
         raise argparse.ArgumentTypeError("expected POS_MM,ANG_DEG, two non-negative numbers (e.g. 1,1)")
     return parts[0], parts[1]
+
+
+def _number(text: str, ok, what: str) -> float:
+    import argparse
+
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not (ok(v) and v != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return v
+
+
+def _non_negative(text: str) -> float:
+    return _number(text, lambda v: v >= 0, "a non-negative number")
+
+
+def _positive(text: str) -> float:
+    return _number(text, lambda v: v > 0, "a positive number")
 
 
 def _displacement(text: str):
@@ -51,11 +70,14 @@ def add_arguments(p) -> None:
                    help="displace the true poses of the non-robot solids from the model by up to POS_MM in "
                         "their support's plane and ANG_DEG about the vertical (default 0,0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the displacement and the sensor noise")
-    p.add_argument("--noise", type=float, default=0.0, metavar="N",
+    p.add_argument("--noise", type=_non_negative, default=0.0, metavar="N",
                    help="standard deviation of the sensor noise, N (N·cm for the moments); default 0")
     p.add_argument("--displace", type=_displacement, action="append", default=[], metavar="SOLID=DX,DY,DZ",
                    help="move a solid's true pose by (DX, DY, DZ) mm from the model (repeatable): what if the "
                         "fixture is elsewhere")
+    p.add_argument("--acceleration", type=_positive, default=None, metavar="RAD_S2",
+                   help="joint acceleration limit of transfers, rad/s² (m/s² for prismatic joints), scaled by "
+                        "the move's speed like the URDF's velocity limits (default 4)")
     p.add_argument("--trials", type=int, metavar="N", help="run seeds 0…N−1 and print a success table")
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes for --trials (default 1)")
     p.add_argument("--model-dir", type=Path, metavar="DIR",
@@ -84,6 +106,8 @@ def _one(args, result, seed: int):
 
     options = Options(uncertainty=args.uncertainty, seed=seed, noise=args.noise, gui=args.gui,
                       displace=tuple(args.displace))
+    if args.acceleration is not None:
+        options.acceleration = args.acceleration
     model_dir = args.model_dir if args.model_dir is not None else args.file.parent
     report = execute(result.ir, result.world, options, model_dir=model_dir)
     if args.report is not None:
@@ -132,18 +156,20 @@ def run_main(args) -> int:
     return EXIT_OK
 
 
+_compiled: dict = {}  # per process: the program compiled once for all its trials
+
+
 def _trial(payload):
+    """(seed, status, failure message, failure line) of one seeded run."""
     args, seed = payload
-    result = _compile_quiet(args)
-    report = _one(args, result, seed)
-    return seed, report.status, (report.failure or {}).get("message"), (report.failure or {}).get("line"), \
-        report.sim_time_s, report.wall_time_s, report.true_final
+    key = (args.file, args.world)
+    if key not in _compiled:
+        from lmobj.compiler.pipeline import compile_program
 
-
-def _compile_quiet(args):
-    from lmobj.compiler.pipeline import compile_program
-
-    return compile_program(args.file, target=None, world=args.world)
+        _compiled[key] = compile_program(args.file, target=None, world=args.world)
+    report = _one(args, _compiled[key], seed)
+    failure = report.failure or {}
+    return seed, report.status, failure.get("message"), failure.get("line")
 
 
 def _trials(args) -> int:
@@ -151,6 +177,7 @@ def _trials(args) -> int:
     if result is None:
         return code
     args.report = args.history = None  # one file per trial would overwrite itself
+    _compiled[(args.file, args.world)] = result
     seeds = list(range(args.trials))
     rows = []
     if args.jobs > 1:
@@ -170,7 +197,7 @@ def _trials(args) -> int:
     print(f"{args.file}: uncertainty {args.uncertainty[0]:g} mm, {args.uncertainty[1]:g}°")
     print("| seed | outcome | line | failure |")
     print("|---:|---|---:|---|")
-    for seed, status, msg, line, *_ in rows:
+    for seed, status, msg, line in rows:
         print(f"| {seed} | {status} | {line or ''} | {msg or ''} |")
     print(f"success: {ok}/{len(rows)} ({100.0 * ok / len(rows):.1f} %)")
     return EXIT_OK if ok == len(rows) else EXIT_RUNTIME

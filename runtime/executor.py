@@ -26,11 +26,11 @@ import numpy as np
 
 from lmobj.compiler import ir
 from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat, normalize
-from lmobj.compiler.model import Model, pose_sexpr
+from lmobj.compiler.model import Model
 
 from .arm import Arm, Unreachable
 from .motion import ACCELERATION, joint_path, pose_steps, slerp_poses, time_path
-from .sim import SimWorld
+from .sim import TIME_STEP, SimWorld
 
 SETTLE = 5  # physics steps after each fine step (10 ms)
 FINE_STEP_MM = 0.2  # guarded moves (0.2 mm per 10 ms: 20 mm/s)
@@ -119,11 +119,10 @@ class Executor:
 
         self.program, self.world, self.options = program, world, options
         self.model_dir = model_dir
-        self.on_step = on_step  # called after every control step (sim, executor): the Rerun logger's hook
+        self.on_step = on_step  # called with the executor after every control step (a recorder's hook)
         self.rng = np.random.default_rng(options.seed)
         self.tool_name = program.tool
         names = {name.lower(): name for name, _, _ in program.solids}
-        self.fixed = {name for name, _, fixed in program.solids if fixed}
         nominal = {name: pose for name, pose, _ in program.solids}
         pos_mm, ang_deg = options.uncertainty
         self.true_start = {name: (displaced(pose, self.rng, pos_mm, ang_deg) if (pos_mm or ang_deg) else pose)
@@ -133,7 +132,7 @@ class Executor:
                 raise ValueError(f"no solid `{name}` to displace (solids: {', '.join(sorted(self.true_start))})")
             p0 = self.true_start[name]
             self.true_start[name] = Pose(p0.R, p0.t + np.asarray(d, float))
-        self.sim = SimWorld(world, client, self.true_start, gui=options.gui)
+        self.sim = SimWorld(world, client, self.true_start)
         self.arm = Arm(world.robot)
         q0 = self.arm.from_program(initial_configuration(world))
         self.sim.reset_joints(q0)
@@ -142,12 +141,13 @@ class Executor:
         self.model = Model(self.tool_name.lower(), names,
                            {k: nominal[n] for k, n in names.items() if n != self.tool_name}, self.measured_tool())
         self.vars: dict[str, object] = {}
+        self.corrections: set[str] = set()  # solids whose model CORRIGER has corrected
         self.report = Report(program.name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
         self.record: InstrRecord | None = None
         self.current: ir.Node | None = None
         self.wrench = np.zeros(6)
         self.sim.step(50)  # let the solids settle on their supports
-        self.model.place_tool(self.measured_tool())
+        self.sense()
 
     def failure(self, message: str) -> RunFailure:
         return RunFailure(message, self.current)
@@ -156,43 +156,42 @@ class Executor:
     def measured_tool(self) -> Pose:
         return concat(self.world.robot.tcp2link, self.sim.link_pose())
 
-    def read(self) -> np.ndarray:
-        w = self.sim.wrench(self.measured_tool())
+    def sense(self) -> np.ndarray:
+        """One control step's reading: the wrench on the mover (plus noise), logged; the model follows
+        the measured tool; a force above ``FORCE_LIMIT`` stops the program (the wrist protects itself)."""
+        tool = self.measured_tool()
+        self.model.place_tool(tool)
+        w = self.sim.wrench(tool)
         if self.options.noise:
             w = w + self.rng.normal(0.0, self.options.noise, 6) * np.array([1, 1, 1, 0.1, 0.1, 0.1])
         self.wrench = w
-        self._log(w)
-        return w
-
-    def _log(self, w: np.ndarray) -> None:
+        force = float(np.linalg.norm(w[:3]))
         rec = self.record
         if rec is not None:
-            rec.peak_force = max(rec.peak_force, float(np.linalg.norm(w[:3])))
+            rec.peak_force = max(rec.peak_force, force)
         self.report.trace.append((round(self.sim.time, 6), rec.line if rec else None,
                                   *[round(float(v), 6) for v in w]))
         if self.on_step is not None:
             self.on_step(self)
+        if force > FORCE_LIMIT:
+            raise RunFailure(f"the wrist sensor read {force:.0f} N, above the {FORCE_LIMIT:.0f} N limit "
+                             "(an unexpected collision?)", self.current)
+        return w
 
-    def servo(self, tool_target: Pose, settle: int = SETTLE) -> np.ndarray:
-        """Command the tool to ``tool_target`` (a small step), let it settle, read the sensor; a force
-        above ``FORCE_LIMIT`` stops the program (the wrist protects itself)."""
+    def servo(self, tool_target: Pose) -> np.ndarray:
+        """Command the tool to ``tool_target`` (a small step), let it settle for one control step, sense."""
         try:
             q = self.arm.ik(tool_target, self.q_cmd)
         except Unreachable as e:
             raise RunFailure(str(e), self.current) from None
         self.q_cmd, self.tool_cmd = q, tool_target
         self.sim.command(q)
-        self.sim.step(settle)
-        self.model.place_tool(self.measured_tool())
-        w = self.read()
-        force = float(np.linalg.norm(w[:3]))
-        if force > FORCE_LIMIT:
-            raise RunFailure(f"the wrist sensor read {force:.0f} N, above the {FORCE_LIMIT:.0f} N limit "
-                             "(an unexpected collision?)", self.current)
-        return w
+        self.sim.step(SETTLE)
+        return self.sense()
 
     def transfer(self, targets: list[Pose] | None, mode: str, speed: float, q_goal=None) -> None:
-        """A timed move through ``targets`` (tool poses; the last is the goal), or to joints ``q_goal``."""
+        """A timed move through ``targets`` (tool poses; the last is the goal), or to joints ``q_goal``;
+        the sensor is read every control step (``SETTLE`` physics steps) on the way."""
         if q_goal is not None:
             waypoints = [self.q_cmd, q_goal]
         else:
@@ -202,24 +201,18 @@ class Executor:
                 raise RunFailure(str(e), self.current) from None
         v = self.arm.velocity * speed
         a = np.full(self.arm.dof, self.options.acceleration * speed)
-        qs, qds = time_path(waypoints, v, a, self.sim_dt)
-        for q, qd in zip(qs, qds):
+        qs, qds = time_path(waypoints, v, a, TIME_STEP)
+        for i, (q, qd) in enumerate(zip(qs, qds), start=1):
             self.sim.command(q, qd)
             self.sim.step(1)
-            if self.on_step is not None and int(round(self.sim.time / self.sim_dt)) % 10 == 0:
-                self.on_step(self)
+            if i % SETTLE == 0:
+                self.sense()
         self.q_cmd = np.asarray(waypoints[-1], float)
-        self.sim.command(self.q_cmd)
-        self.sim.step(2 * SETTLE)
         self.tool_cmd = targets[-1] if q_goal is None else self.arm.fk(self.q_cmd)
-        self.model.place_tool(self.measured_tool())
-        self.read()
-
-    @property
-    def sim_dt(self) -> float:
-        from .sim import TIME_STEP
-
-        return TIME_STEP
+        self.sim.command(self.q_cmd)
+        for _ in range(2):  # let it come to rest
+            self.sim.step(SETTLE)
+            self.sense()
 
     def fine_path(self, target: Pose, stop=None, step_mm: float = FINE_STEP_MM, step_deg: float = FINE_STEP_DEG):
         """Go to ``target`` in small steps; ``stop(wrench)`` true ends the move early (returns True)."""
@@ -311,7 +304,7 @@ class Executor:
             return out
         if isinstance(e, ir.ECmp):
             a, b = self.value(e.left), self.value(e.right)
-            return {"<": a < b, ">": a > b, "<=": a <= b, ">=": a >= b, "=": a == b, "/=": a != b}.get(e.op, a == b)
+            return {"<": a < b, ">": a > b, "<=": a <= b, ">=": a >= b, "=": a == b}[e.op]
         if isinstance(e, ir.ENot):
             return not self.truth(e.operand)
         if isinstance(e, ir.EAnd):
@@ -363,7 +356,7 @@ class Executor:
         return ok
 
     # -- nodes ---------------------------------------------------------------------------------------
-    def _resolve(self, refs, mode, speed) -> Pose:
+    def _resolve(self, refs) -> Pose:
         from lmobj.compiler.solve import solve
 
         sol = solve(self.rels(refs))
@@ -374,7 +367,7 @@ class Executor:
 
     def x_MoveFrame(self, n: ir.MoveFrame) -> None:
         if n.relations and self._corrected(n.relations):
-            target = self._resolve(n.relations, n.mode, n.speed)
+            target = self._resolve(n.relations)
         elif n.target is not None:
             target = n.target
         else:  # LM's rep * t: the repère déplaçable moves by ``relative`` expressed in itself
@@ -385,7 +378,9 @@ class Executor:
     def _go(self, n, targets, mode, speed, guards) -> None:
         if guards:
             # GARDE watches for a contact made during the move: a guard whose contact is already made
-            # when the move starts is armed once its reading has fallen back below the threshold
+            # when the move starts is armed once its reading has fallen back below the threshold (a
+            # stricter rule, also firing when the reading grows well beyond its start, stopped the goujon
+            # retries that slide the peg in along the hole's wall: 42 % success instead of 96 %)
             armed = {id(g): not self.primitives.passed(self.wrench[g.sensor], g.threshold) for g in guards}
 
             def stop(w):
@@ -407,21 +402,17 @@ class Executor:
     def _corrected(self, refs) -> bool:
         return any(r.b.solid is not None and r.b.solid in self.corrections for r in refs)
 
-    @property
-    def corrections(self) -> set:
-        return self.__dict__.setdefault("_corrections", set())
-
     def x_MoveJoints(self, n: ir.MoveJoints) -> None:
         self.transfer(None, "LIBRE", n.speed, q_goal=self.arm.from_program(n.values))
 
     def x_RuntimeSolve(self, n: ir.RuntimeSolve) -> None:
-        self._go(n, [self._resolve(n.relations, n.mode, n.speed)], n.mode, n.speed, n.guards)
+        self._go(n, [self._resolve(n.relations)], n.mode, n.speed, n.guards)
 
     def x_Gripper(self, n: ir.Gripper) -> None:
         self.sim.fingers(n.action == "FERMER")
-        self.sim.step(GRIPPER_STEPS)
-        self.model.place_tool(self.measured_tool())
-        self.read()
+        for _ in range(GRIPPER_STEPS // SETTLE):
+            self.sim.step(SETTLE)
+            self.sense()
 
     def x_Bind(self, n: ir.Bind) -> None:
         if n.to == self.tool_name:
@@ -508,4 +499,3 @@ def format_history(entries) -> str:
     return "; model-update history (measured)\n" + "".join(e + "\n" for e in entries)
 
 
-__all__ = ["Executor", "Options", "Report", "RunFailure", "pose_json", "pose_sexpr", "format_history"]

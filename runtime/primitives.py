@@ -169,11 +169,14 @@ def _imposed_rotation(ex, n) -> None:
 
 
 def effort(ex, n) -> None:
-    """EFFORT: push along ``direction`` until every condition holds (reading past the value, signed)."""
+    """EFFORT (§2.3.3 "impose une certaine pression"): push along ``direction`` until every ``(X > a)``
+    holds, X's magnitude above ``a`` — pressing down along the tool's +z reads a negative Fz, and
+    ``(Fz > 40)`` asks for 40 N of pressure."""
     travelled = 0.0
     while True:
         values = [(s, float(ex.value(v))) for s, v in n.conditions]
-        if all(passed(ex.wrench[s], v) for s, v in values):
+        if all(abs(ex.wrench[s]) > abs(v) for s, v in values):
+            ex.record.detail["pushed_mm"] = round(travelled, 3)
             return
         if travelled >= n.dis_max - 1e-9:
             raise ex.failure(f"the force conditions were not met within {n.dis_max:.1f} mm along "

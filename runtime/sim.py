@@ -21,7 +21,7 @@ from its URDF. Conventions the rest of :mod:`lmobj.runtime` relies on:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +33,7 @@ FRICTION = 0.3
 CONTACT_STIFFNESS = 5.0e4  # N/m per body
 CONTACT_DAMPING = 1.0e3  # N·s/m
 TIME_STEP = 1.0 / 500.0  # s
+WELD_FORCE = 5.0e4  # N: the most a grasp or ASSEMBLER weld transmits
 
 
 def to_bullet(pose: Pose) -> tuple[list[float], list[float]]:
@@ -52,9 +53,7 @@ class Body:
 
     name: str
     uid: int
-    fixed: bool
-    com2solid: Pose
-    mass: float
+    com2solid: Pose  # the base link's centre of mass in the solid's frame
 
 
 @dataclass
@@ -65,8 +64,6 @@ class RobotBody:
     tool_link: int
     sensor_links: list[int]  # the links on the sensor's side of the wrist (they collide)
     efforts: list[float]
-    joint_types: list[str]
-    links: list[int] = field(default_factory=list)
 
 
 def _hull_volume(verts: np.ndarray, faces) -> tuple[float, np.ndarray]:
@@ -87,7 +84,7 @@ def _hull_volume(verts: np.ndarray, faces) -> tuple[float, np.ndarray]:
 class SimWorld:
     """The world's solids and the robot in one PyBullet client (see the module docstring)."""
 
-    def __init__(self, world, client: int, true_poses: dict[str, Pose], *, gui: bool = False):
+    def __init__(self, world, client: int, true_poses: dict[str, Pose]):
         import pybullet as p
 
         self.p, self.client, self.world = p, client, world
@@ -103,7 +100,7 @@ class SimWorld:
                 continue
             self.bodies[solid.name] = self._add_solid(solid, true_poses[solid.name])
         self.robot = self._add_robot(world.robot)
-        self.attachments: dict[str, int] = {}  # object -> constraint id (grasp and ASSEMBLER)
+        self.welds: dict[str, tuple[int, str | None]] = {}  # object -> (constraint, solid or None: the tool)
         self.held: str | None = None
 
     # -- building ----------------------------------------------------------------------------------
@@ -131,9 +128,7 @@ class SimWorld:
         """One multibody per solid: the first component is the base, the others fixed links."""
         p, cid = self.p, self.client
         parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(solid.components)]
-        volumes = np.array([v for _, _, v, _ in parts])
-        centres = np.array([c.pose.apply(cen) for c, _, _, cen in parts])  # solid frame
-        centroid = np.average(centres, axis=0, weights=volumes) if volumes.sum() > 0 else np.zeros(3)
+        volumes = np.array([v for _, _, v, _ in parts])  # each component's mass sits at its centroid
         masses = np.zeros(len(parts)) if solid.is_fixed else DENSITY * volumes * 1e-9
         c0, shape0, _, cen0 = parts[0]
         links = parts[1:]
@@ -155,9 +150,7 @@ class SimWorld:
             p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
                              contactDamping=CONTACT_DAMPING, linearDamping=0.0, angularDamping=0.0,
                              physicsClientId=cid)
-        del centroid
-        com = c0.pose.apply(cen0)
-        return Body(solid.name, uid, solid.is_fixed, Pose.from_translation(com), float(masses.sum()))
+        return Body(solid.name, uid, Pose.from_translation(c0.pose.apply(cen0)))
 
     def _add_robot(self, robot) -> RobotBody:
         """The URDF on a free base pinned by a fixed constraint; arm joints position-controlled."""
@@ -205,8 +198,7 @@ class SimWorld:
         efforts = [jt.effort if math.isfinite(jt.effort) else 300.0 for jt in desc.arm_joints]
         for j in list(names.values()):  # no default velocity motors fighting ours
             p.setJointMotorControl2(uid, j, p.VELOCITY_CONTROL, force=0, physicsClientId=cid)
-        return RobotBody(uid, arm, movable, tool_link, sensor_links, efforts,
-                         [jt.type for jt in desc.arm_joints], list(names.values()))
+        return RobotBody(uid, arm, movable, tool_link, sensor_links, efforts)
 
     # -- robot state ---------------------------------------------------------------------------------
     def joint_values(self) -> np.ndarray:
@@ -269,25 +261,28 @@ class SimWorld:
             parent_uid, parent_link = self.robot.uid, self.robot.tool_link
         else:
             parent_uid, parent_link = self.bodies[to].uid, -1
-        pc = self._com_pose(parent_uid, parent_link)
-        cc = self._com_pose(child.uid, -1)
-        rel = concat(cc, pc.inverse())  # child COM in the parent's COM frame
-        pos, orn = to_bullet(rel)
+        rel = concat(self._com_pose(child.uid, -1), self._com_pose(parent_uid, parent_link).inverse())
+        pos, orn = to_bullet(rel)  # the child's centre of mass in the parent's centre-of-mass frame
         cons = p.createConstraint(parent_uid, parent_link, child.uid, -1, p.JOINT_FIXED, [0, 0, 0], pos,
                                   [0, 0, 0], parentFrameOrientation=orn, physicsClientId=cid)
-        p.changeConstraint(cons, maxForce=5e4, physicsClientId=cid)
-        self.attachments[obj] = cons
+        p.changeConstraint(cons, maxForce=WELD_FORCE, physicsClientId=cid)
+        self.welds[obj] = (cons, to)
         if to is None:
             self.held = obj
-            self._robot_collisions(obj, False)
+        if self.held is not None and self.held in self.carried():
+            for name in self.carried():
+                self._robot_collisions(name, False)
 
     def detach(self, obj: str) -> None:
-        cons = self.attachments.pop(obj, None)
+        """Undo the weld of ``obj`` (a release when it is the held object)."""
+        group = self.carried()
+        cons, _ = self.welds.pop(obj, (None, None))
         if cons is not None:
             self.p.removeConstraint(cons, physicsClientId=self.client)
         if self.held == obj:
             self.held = None
-            self._robot_collisions(obj, True)
+        for name in group - self.carried():
+            self._robot_collisions(name, True)
 
     def _robot_collisions(self, obj: str, enable: bool) -> None:
         for link in self.robot.sensor_links:
@@ -295,18 +290,14 @@ class SimWorld:
                                           physicsClientId=self.client)
 
     def carried(self) -> set[str]:
-        """The held object and what is assembled to it (transitively)."""
+        """The held object and what is welded to it, transitively."""
         if self.held is None:
             return set()
         out, frontier = {self.held}, [self.held]
         while frontier:
             cur = frontier.pop()
-            for obj, cons in self.attachments.items():
-                info = self.p.getConstraintInfo(cons, physicsClientId=self.client)
-                parent_uid, child_uid = info[0], info[2]
-                names = {b.uid: n for n, b in self.bodies.items()}
-                a, b = names.get(parent_uid), names.get(child_uid)
-                for x, y in ((a, b), (b, a)):
+            for obj, (_, to) in self.welds.items():
+                for x, y in ((to, obj), (obj, to)):
                     if x == cur and y is not None and y not in out:
                         out.add(y)
                         frontier.append(y)

@@ -147,9 +147,7 @@ class _Writer:
             return ir.SENSORS[e.index].upper()
         if isinstance(e, ir.ETrue):
             return "VRAI"
-        if isinstance(e, ir.EBin):
-            return f"({self.expr(e.left)} {e.op} {self.expr(e.right)})"
-        if isinstance(e, ir.ECmp):
+        if isinstance(e, (ir.EBin, ir.ECmp)):
             return f"({self.expr(e.left)} {e.op} {self.expr(e.right)})"
         if isinstance(e, ir.ENot):
             return f"(NON {self.expr(e.operand)})"
@@ -197,17 +195,10 @@ class _Writer:
                 goal = self.frame(n.target_frame, n.target_frame_pose)
             else:  # an absolute target of the tool frame
                 mobile, goal = "ROBOT", self.target(n.target)
-            if mobile != "ROBOT":
-                self.say(f"LIER {mobile} A ROBOT PAR {transform(n.frame_in_tool)} ;")
             via = ""
             if n.via:
                 via = " VIA " + " ".join(self.frame(f"{goal}_via{i}", p) for i, p in enumerate(n.via, start=1))
-            if n.guards:
-                self.say(f"iret := dplgarde({mobile}, {goal}, {len(n.guards)}, tabcapt, tabseuil) ;")
-            else:
-                self.say(f"DEPLACER {mobile} A {goal}{via} ;")
-            if mobile != "ROBOT":
-                self.say(f"DELIER {mobile} ;")
+            self._move(n, mobile, "A", goal, via)
             return
         if n.relative is not None and _is_identity(n.relative):
             self.say("{ deja en situation : pas de mouvement }")
@@ -215,11 +206,17 @@ class _Writer:
         mobile = "ROBOT"
         if n.frame not in ("robot", self.program.tool_frame):
             mobile = "nvrep" if n.frame == "nv-rep-dep" else self.frame(n.frame)
+        self._move(n, mobile, "DE", transform(n.relative))
+
+    def _move(self, n: ir.MoveFrame, mobile: str, verb: str, goal: str, via: str = "") -> None:
+        """``DEPLACER mobile A|DE goal`` (or ``dplgarde`` with guards), the moved frame bound to the robot
+        for the move when it is not the robot's own (§3.2, §4.2.1)."""
+        if mobile != "ROBOT":
             self.say(f"LIER {mobile} A ROBOT PAR {transform(n.frame_in_tool)} ;")
         if n.guards:
-            self.say(f"iret := dplgarde({mobile}, {transform(n.relative)}, {len(n.guards)}, tabcapt, tabseuil) ;")
+            self.say(f"iret := dplgarde({mobile}, {goal}, {len(n.guards)}, tabcapt, tabseuil) ;")
         else:
-            self.say(f"DEPLACER {mobile} DE {transform(n.relative)} ;")
+            self.say(f"DEPLACER {mobile} {verb} {goal}{via} ;")
         if mobile != "ROBOT":
             self.say(f"DELIER {mobile} ;")
 

@@ -145,3 +145,51 @@ def test_same_seed_same_run(tmp_path):
     for d in (a, b):
         d.pop("wall_time_s")
     assert a == b
+
+
+def test_effort_supprimer_c_and_model_files(tmp_path):
+    """EFFORT presses until |Fz| passes 40 N; SUPPRIMER-C lifts the cube off (no contact force left);
+    SAUVEGARDE-BASE writes a model file that RESTAURATION-BASE reads back into the run-time model."""
+    report = run(HERE / "effort.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    by_node = {r.node: r for r in report.instructions}
+    effort = by_node["Effort"]
+    assert effort.peak_force > 40.0 and effort.detail["pushed_mm"] > 0
+    rows = [r for r in report.trace if r[1] == by_node["BreakContact"].line]
+    assert abs(rows[-1][4]) < 1.0, "the contact is broken at the end of SUPPRIMER-C"
+    saved = json.loads((tmp_path / "depart.lmm").read_text())
+    assert saved["format"] == "lmobj-model/1"
+    assert saved["solids"]["bloc"]["position"] == pytest.approx([350, 200, 20], abs=1e-6)
+    # the run-time model is the restored one; the cube itself stays where it was put
+    assert report.model_final["bloc"]["position"] == pytest.approx([350, 200, 20], abs=1e-6)
+    assert report.true_final["bloc"]["position"][2] == pytest.approx(30.0, abs=0.5)
+
+
+def test_runtime_solve_on_the_run_time_model(tmp_path):
+    """After a COND that may move the cube, (face-F1 SUR face-B1) is solved at run time."""
+    r = compile_program(HERE / "runtime-solve.lmo", target=None)
+    assert any(type(n).__name__ == "RuntimeSolve" for n in r.ir.body)
+    report = run(HERE / "runtime-solve.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    solve = next(i for i in report.instructions if i.node == "RuntimeSolve")
+    assert solve.outcome == "ok"
+    coin = pose(report.true_final["coin"])
+    cube = coin.inverse().apply(pose(report.true_final["bloc"]).t)
+    assert cube[2] == pytest.approx(20.0, abs=0.3)  # its bottom on the corner's floor
+
+
+def test_sensor_noise_is_seeded(tmp_path):
+    a = run(EX / "cube" / "cube.lmo", tmp_path, noise=0.5, seed=1)
+    b = run(EX / "cube" / "cube.lmo", tmp_path, noise=0.5, seed=1)
+    quiet = run(EX / "cube" / "cube.lmo", tmp_path, seed=1)
+    fz = [r[4] for r in a.trace]
+    assert fz == [r[4] for r in b.trace]
+    assert np.std([r[4] for r in a.trace[:20]]) > 0.1 and all(r[4] == 0 for r in quiet.trace[:20])
+
+
+def test_trials_print_a_success_table():
+    p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "cube" / "cube.lmo"), "--trials", "2",
+                        "--uncertainty", "1,1"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "| 0 | ok |" in p.stdout and "| 1 | ok |" in p.stdout and "success: 2/2 (100.0 %)" in p.stdout
+    assert "trials: 2/2" in p.stderr
