@@ -630,7 +630,14 @@ class _Lowerer:
 
     # == the other instructions ====================================================================
     def i_RealiserS(self, ins: ast.RealiserS) -> list:
-        return self._reach(ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE", via=ins.via, garde=ins.garde)
+        out = self._reach(ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE", via=ins.via, garde=ins.garde)
+        if ins.garde is not None and out and self.model.tool is not None:
+            # a guard stops the move wherever its contact is made: after it the mover's pose is known
+            # only at run time (what follows solves from the target, and lowers to absolute targets)
+            self.hint = self.model.tool
+            self.model.forget_mover()
+            out[-1] = replace(out[-1], model_after=None)
+        return out
 
     def i_Saisir(self, ins: ast.Saisir) -> list:
         kw = self._kw(ins)

@@ -37,6 +37,7 @@ FINE_STEP_MM = 0.2  # guarded moves (0.2 mm per 10 ms: 20 mm/s)
 FINE_STEP_DEG = 0.5
 GRIPPER_STEPS = 150  # 0.3 s to open or close
 FORCE_LIMIT = 250.0  # N
+BREAK_FORCE = 2.0  # N: CORRIGER first backs off a contact pressing harder than this
 
 
 @dataclass
@@ -378,9 +379,9 @@ class Executor:
     def _go(self, n, targets, mode, speed, guards) -> None:
         if guards:
             # GARDE watches for a contact made during the move: a guard whose contact is already made
-            # when the move starts is armed once its reading has fallen back below the threshold (a
-            # stricter rule, also firing when the reading grows well beyond its start, stopped the goujon
-            # retries that slide the peg in along the hole's wall: 42 % success instead of 96 %)
+            # when the move starts is armed once its reading has fallen back below the threshold (also
+            # firing when the reading grows well beyond its start stopped more goujon retries than it
+            # saved: docs/runtime.md)
             armed = {id(g): not self.primitives.passed(self.wrench[g.sensor], g.threshold) for g in guards}
 
             def stop(w):
@@ -444,6 +445,11 @@ class Executor:
             self.record.outcome = "no-move"
             self.record.detail["direction"] = direction.tolist()
             return
+        force = self.wrench[:3]
+        if float(np.linalg.norm(force)) > BREAK_FORCE:  # §4.3.1: break the contact lightly before moving,
+            tool = self.tool_cmd                          # back along the force it exerts
+            away = tool.R @ normalize(force) * self.primitives.BREAK_MM
+            self.fine_path(Pose(tool.R, tool.t + away), step_mm=0.1)
         before = self.measured_tool()
         d = normalize(direction)
         tool = self.tool_cmd

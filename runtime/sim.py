@@ -33,6 +33,7 @@ FRICTION = 0.3
 CONTACT_STIFFNESS = 5.0e4  # N/m per body
 CONTACT_DAMPING = 1.0e3  # N·s/m
 TIME_STEP = 1.0 / 500.0  # s
+SOLVER_ITERATIONS = 80
 WELD_FORCE = 5.0e4  # N: the most a grasp or ASSEMBLER weld transmits
 
 
@@ -52,8 +53,9 @@ class Body:
     """A solid's PyBullet body. ``com2solid``: PyBullet reports the pose of the centre of mass."""
 
     name: str
-    uid: int
-    com2solid: Pose  # the base link's centre of mass in the solid's frame
+    uid: int  # the body whose pose is the solid's
+    com2solid: Pose  # its base's centre of mass in the solid's frame
+    uids: tuple = ()  # every body of the solid (a FIXE solid has one per component)
 
 
 @dataclass
@@ -92,7 +94,7 @@ class SimWorld:
         p.resetSimulation(physicsClientId=client)
         p.setGravity(0, 0, -9.81, physicsClientId=client)
         p.setTimeStep(TIME_STEP, physicsClientId=client)
-        p.setPhysicsEngineParameter(numSolverIterations=80, physicsClientId=client)
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, physicsClientId=client)
         self.bodies: dict[str, Body] = {}
         tool = world.robot.tool
         for solid in world.solids:
@@ -104,40 +106,61 @@ class SimWorld:
         self.held: str | None = None
 
     # -- building ----------------------------------------------------------------------------------
-    def _shape(self, c, framed: bool) -> tuple[int, float, np.ndarray]:
-        """(collision shape, volume mm³, centroid mm in the component frame); ``framed``: the shape is
-        placed at the component's pose in its solid (for the base), else at its own frame (a link)."""
+    def _shape(self, c, in_solid: bool) -> tuple[int, float, np.ndarray]:
+        """(collision shape, volume mm³, centroid mm). ``in_solid``: the shape sits at the component's pose
+        in its solid's frame, and so does the centroid; else both are in the component's own frame (a
+        link placed at that pose). A hull is built from vertices already placed, never with a collision
+        frame: a framed shape becomes a compound, whose collision margin cannot be changed."""
         p, cid = self.p, self.client
-        frame = dict(zip(("collisionFramePosition", "collisionFrameOrientation"), to_bullet(c.pose))) if framed else {}
+        place = c.pose if in_solid else Pose.identity()
+        if c.shape == "POLYEDRE":  # convex (the world checker requires it): its hull is the shape
+            verts = np.asarray(c.vertices, float)
+            uid = p.createCollisionShape(p.GEOM_MESH, vertices=(place.apply(verts) * MM).tolist(),
+                                         physicsClientId=cid)
+            vol, cen = _hull_volume(verts, c.faces)
+            return uid, vol, place.apply(cen)
+        frame = dict(zip(("collisionFramePosition", "collisionFrameOrientation"), to_bullet(place)))
         if c.shape == "BOITE":
             dx, dy, dz = c.size
             uid = p.createCollisionShape(p.GEOM_BOX, halfExtents=[dx / 2 * MM, dy / 2 * MM, dz / 2 * MM],
                                          physicsClientId=cid, **frame)
-            return uid, dx * dy * dz, np.zeros(3)
-        if c.shape == "CYLINDRE":
-            r, h = c.size
-            uid = p.createCollisionShape(p.GEOM_CYLINDER, radius=r * MM, height=h * MM, physicsClientId=cid, **frame)
-            return uid, math.pi * r * r * h, np.zeros(3)
-        verts = np.asarray(c.vertices, float)  # POLYEDRE: convex, its hull is the shape
-        uid = p.createCollisionShape(p.GEOM_MESH, vertices=(verts * MM).tolist(), physicsClientId=cid,
-                                     **frame)
-        vol, cen = _hull_volume(verts, c.faces)
-        return uid, vol, cen
+            return uid, dx * dy * dz, place.t.copy()
+        r, h = c.size  # CYLINDRE
+        uid = p.createCollisionShape(p.GEOM_CYLINDER, radius=r * MM, height=h * MM, physicsClientId=cid, **frame)
+        return uid, math.pi * r * r * h, place.t.copy()
+
+    def _dynamics(self, uid: int, link: int, shape: str) -> None:
+        # PyBullet gives a hull an outward collision margin (about 1 mm here), which would close goujon's
+        # 0.5 mm clearance; it can be removed from a body's base shape only, not from a link's
+        margin = {"collisionMargin": 0.0} if shape == "POLYEDRE" else {}
+        self.p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
+                              contactDamping=CONTACT_DAMPING, linearDamping=0.0, angularDamping=0.0,
+                              physicsClientId=self.client, **margin)
 
     def _add_solid(self, solid, solid2world: Pose) -> Body:
-        """One multibody per solid: the first component is the base, the others fixed links."""
+        """A FIXE solid: one static body per component, each at the solid's pose. A movable solid: one
+        multibody, its first component the base and the others fixed links (a hull as a link keeps
+        PyBullet's margin: make a movable solid's hull its first component)."""
         p, cid = self.p, self.client
-        parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(solid.components)]
-        volumes = np.array([v for _, _, v, _ in parts])  # each component's mass sits at its centroid
-        masses = np.zeros(len(parts)) if solid.is_fixed else DENSITY * volumes * 1e-9
-        c0, shape0, _, cen0 = parts[0]
-        links = parts[1:]
         pos, orn = to_bullet(solid2world)
+        if solid.is_fixed:
+            uids = []
+            for c in solid.components:
+                shape, _, _ = self._shape(c, True)
+                uid = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, basePosition=pos,
+                                        baseOrientation=orn, physicsClientId=cid)
+                self._dynamics(uid, -1, c.shape)
+                uids.append(uid)
+            return Body(solid.name, uids[0], Pose.identity(), tuple(uids))
+        parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(solid.components)]
+        masses = [DENSITY * v * 1e-9 for _, _, v, _ in parts]  # each component's mass at its centroid
+        c0, shape0, _, com0 = parts[0]
+        links = parts[1:]
         uid = p.createMultiBody(
-            baseMass=float(masses[0]), baseCollisionShapeIndex=shape0,
-            baseInertialFramePosition=[float(v) * MM for v in c0.pose.apply(cen0)],
+            baseMass=masses[0], baseCollisionShapeIndex=shape0,
+            baseInertialFramePosition=[float(v) * MM for v in com0],
             basePosition=pos, baseOrientation=orn,
-            linkMasses=[float(m) for m in masses[1:]],
+            linkMasses=masses[1:],
             linkCollisionShapeIndices=[s for _, s, _, _ in links],
             linkVisualShapeIndices=[-1] * len(links),
             linkPositions=[to_bullet(c.pose)[0] for c, _, _, _ in links],
@@ -146,11 +169,9 @@ class SimWorld:
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * len(links),
             linkParentIndices=[0] * len(links), linkJointTypes=[p.JOINT_FIXED] * len(links),
             linkJointAxis=[[0, 0, 1]] * len(links), physicsClientId=cid)
-        for link in range(-1, len(links)):
-            p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
-                             contactDamping=CONTACT_DAMPING, linearDamping=0.0, angularDamping=0.0,
-                             physicsClientId=cid)
-        return Body(solid.name, uid, Pose.from_translation(c0.pose.apply(cen0)))
+        for link, (c, _, _, _) in enumerate(parts, start=-1):
+            self._dynamics(uid, link, c.shape)
+        return Body(solid.name, uid, Pose.from_translation(com0), (uid,))
 
     def _add_robot(self, robot) -> RobotBody:
         """The URDF on a free base pinned by a fixed constraint; arm joints position-controlled."""
@@ -305,23 +326,32 @@ class SimWorld:
 
     # -- the wrist sensor ----------------------------------------------------------------------------
     def wrench(self, tool2world: Pose) -> np.ndarray:
-        """(Fx Fy Fz Mx My Mz): N and N·m, tool frame, the environment's action on the mover."""
+        """(Fx Fy Fz Mx My Mz): N and N·m, tool frame, the environment's action on the mover.
+
+        Contacts are read unfiltered, in the order PyBullet stores them: there the normal force acts on
+        body A along the normal on B and the two friction forces act on A along their directions. (A
+        query filtered with ``bodyA`` swaps the bodies and flips the normal but not the friction
+        directions, which would give friction the wrong sign.)"""
         p, cid = self.p, self.client
-        mover_uids = {self.bodies[n].uid for n in self.carried()}
+        robot = self.robot.uid
+        carried = {self.bodies[n].uid for n in self.carried()}
+        sensor_links = set(self.robot.sensor_links)
+
+        def on_mover(uid: int, link: int) -> bool:
+            return uid in carried or (uid == robot and link in sensor_links)
+
+        points, forces = [], []
+        for c in p.getContactPoints(physicsClientId=cid):
+            a, b = on_mover(c[1], c[3]), on_mover(c[2], c[4])
+            if a == b or (c[1] == robot and c[2] in carried) or (c[2] == robot and c[1] in carried):
+                continue  # inside the mover, or between two things that are not the mover
+            f = np.array([c[9] * c[7][i] + c[10] * c[11][i] + c[12] * c[13][i] for i in range(3)])
+            forces.append(f if a else -f)
+            points.append(c[5] if a else c[6])
         force, moment = np.zeros(3), np.zeros(3)
-        origin = tool2world.t * MM
-        sources = [(self.robot.uid, link) for link in self.robot.sensor_links] + [(u, None) for u in mover_uids]
-        for uid, link in sources:
-            kw = dict(bodyA=uid, physicsClientId=cid)
-            if link is not None:
-                kw["linkIndexA"] = link
-            for c in p.getContactPoints(**kw):
-                other = c[2]
-                if other in mover_uids or other == self.robot.uid:
-                    continue
-                n = np.asarray(c[7])  # contact normal on B, pointing towards A
-                f = c[9] * n + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-                force += f
-                moment += np.cross(np.asarray(c[5]) - origin, f)
+        if forces:
+            f = np.asarray(forces)
+            force = f.sum(axis=0)
+            moment = np.cross(np.asarray(points) - tool2world.t * MM, f).sum(axis=0)
         R = tool2world.R.T
         return np.concatenate([R @ force, R @ moment])

@@ -276,8 +276,13 @@ def test_chamfer_loop_keeps_its_structure_with_run_time_verify_and_sensor_correc
     assert "not" in loop["condition"] and "verify" in loop["condition"]["not"]
     assert len(loop["condition"]["not"]["verify"]) == 3
     (cond,) = loop["body"]
-    assert cond["node"] == "Cond" and len(cond["clauses"]) == 1
-    clause = cond["clauses"][0]
+    assert cond["node"] == "Cond" and len(cond["clauses"]) == 2
+    clause, otherwise = cond["clauses"]
+    # SINON (our addition): push on to the bottom, an absolute target since the guarded moves before it
+    # leave the pose unknown
+    assert otherwise["test"] is None
+    (push,) = otherwise["body"]
+    assert push["node"] == "MoveFrame" and push["target"] is not None and not push["guards"]
     assert [r["relation"] for r in clause["test"]["verify"]] == ["(bout-goujon SUR zone-chanfrein)"]
     correct, assign, again = clause["body"]
     assert correct["node"] == "Correct" and correct["kind"] == "translation"
