@@ -5,8 +5,8 @@
 2. Success over ``--seeds`` seeds at pose errors 0.5/1/2 mm with 0.5/1/2°, for the simplified Annexe A
    and goujon, each against its position-only variant (benchmarks/variants/: REALISER-S to the nominal
    goal, no sensor). Success: Annexe A — the true cube within 0.5 mm / 0.5° of the true corner's target;
-   goujon — the true peg's tip within 0.5 mm of the true hole's bottom and its axis within 0.6 mm of the
-   hole's (the peg is inserted). A run that fails (exit 3) is a failure.
+   goujon — the true peg's tip within 0.5 mm of the true hole's bottom, its axis within 0.6 mm of the
+   hole's along each of the hole's sides (0.5 mm clearance each way: the peg is inserted). A run that fails (exit 3) is a failure.
 
     python benchmarks/runtime.py [--seeds 50] [--repeat 3] [--jobs 2]
 """
@@ -66,7 +66,7 @@ def success(report, kind: str) -> bool:
         return float(np.linalg.norm(cube.t - target.t)) < 0.5 and math.degrees(math.acos(cos)) < 0.5
     plate, peg = _pose(f["plaque"]), _pose(f["goujon"])
     tip, bottom = peg.apply([0, 0, -30]), plate.apply([0, 0, -25])
-    return abs(tip[2] - bottom[2]) < 0.5 and float(np.linalg.norm(plate.inverse().apply(peg.t)[:2])) < 0.6
+    return abs(tip[2] - bottom[2]) < 0.5 and bool(np.all(np.abs(plate.inverse().apply(peg.t)[:2]) < 0.6))
 
 
 def _run(job):

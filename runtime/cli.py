@@ -82,6 +82,9 @@ def add_arguments(p) -> None:
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes for --trials (default 1)")
     p.add_argument("--model-dir", type=Path, metavar="DIR",
                    help="where SAUVEGARDE-BASE writes model files (default: the program's folder)")
+    p.add_argument("--rerun", type=Path, metavar="OUT.rrd",
+                   help="record the run for the Rerun viewer (open it with `rerun OUT.rrd`)")
+    p.add_argument("--spawn", action="store_true", help="stream the run to a live Rerun viewer, when one can start")
     p.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
 
 
@@ -109,7 +112,12 @@ def _one(args, result, seed: int):
     if args.acceleration is not None:
         options.acceleration = args.acceleration
     model_dir = args.model_dir if args.model_dir is not None else args.file.parent
-    report = execute(result.ir, result.world, options, model_dir=model_dir)
+    recorder = None
+    if args.rerun is not None or args.spawn:  # rerun is imported only when a recording is asked for
+        from .record import Recorder
+
+        recorder = Recorder(result.ir, result.world, path=args.rerun, spawn=args.spawn)
+    report = execute(result.ir, result.world, options, model_dir=model_dir, recorder=recorder)
     if args.report is not None:
         from lmobj.compiler.cli import write_atomically
 
@@ -176,7 +184,8 @@ def _trials(args) -> int:
     result, code = _compile(args)
     if result is None:
         return code
-    args.report = args.history = None  # one file per trial would overwrite itself
+    args.report = args.history = args.rerun = None  # one file per trial would overwrite itself
+    args.spawn = False
     _compiled[(args.file, args.world)] = result
     seeds = list(range(args.trials))
     rows = []

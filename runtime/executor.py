@@ -56,6 +56,7 @@ class RunFailure(Exception):
     def __init__(self, message: str, node: ir.Node | None):
         super().__init__(message)
         self.message, self.node = message, node
+        self.recorded = False  # the failing node's report entry says so already
 
 
 @dataclass
@@ -115,12 +116,12 @@ def displaced(pose: Pose, rng: np.random.Generator, pos_mm: float, ang_deg: floa
 
 class Executor:
     def __init__(self, program: ir.Program, world, client: int, options: Options, *, model_dir=None,
-                 on_step=None):
+                 recorder=None):
         from lmobj.compiler.kinematics import initial_configuration
 
         self.program, self.world, self.options = program, world, options
         self.model_dir = model_dir
-        self.on_step = on_step  # called with the executor after every control step (a recorder's hook)
+        self.recorder = recorder  # runtime.record.Recorder or None: start, step, begin, end, finish
         self.rng = np.random.default_rng(options.seed)
         self.tool_name = program.tool
         names = {name.lower(): name for name, _, _ in program.solids}
@@ -148,6 +149,8 @@ class Executor:
         self.current: ir.Node | None = None
         self.wrench = np.zeros(6)
         self.sim.step(50)  # let the solids settle on their supports
+        if recorder is not None:
+            recorder.start(self)
         self.sense()
 
     def failure(self, message: str) -> RunFailure:
@@ -172,8 +175,8 @@ class Executor:
             rec.peak_force = max(rec.peak_force, force)
         self.report.trace.append((round(self.sim.time, 6), rec.line if rec else None,
                                   *[round(float(v), 6) for v in w]))
-        if self.on_step is not None:
-            self.on_step(self)
+        if self.recorder is not None:
+            self.recorder.step(self)
         if force > FORCE_LIMIT:
             raise RunFailure(f"the wrist sensor read {force:.0f} N, above the {FORCE_LIMIT:.0f} N limit "
                              "(an unexpected collision?)", self.current)
@@ -242,8 +245,12 @@ class Executor:
             self.report.failure = {"message": f.message, "line": line, "column": col,
                                    "instr": node.instr if node is not None else None,
                                    "file": node.span.file.name if node is not None and node.span else None}
-            if self.record is not None:
-                self.record.outcome = "failed"
+            if not f.recorded and node is not None:  # a TANTQUE over its bound: the loop's own entry
+                rec = InstrRecord(node.line, node.instr, type(node).__name__, outcome="failed")
+                self.report.instructions.append(rec)
+                if self.recorder is not None:
+                    self.recorder.begin(self, node, rec)
+                    self.recorder.end(self, rec, node, f.message)
         self.sim.step(100)  # what was released settles
         self.model.place_tool(self.measured_tool())
         self.report.sim_time_s = self.sim.time
@@ -253,6 +260,8 @@ class Executor:
         self.report.true_final[self.tool_name] = pose_json(self.measured_tool())
         self.model.flush_all()
         self.report.history = list(self.model.history)
+        if self.recorder is not None:
+            self.recorder.finish(self, self.report)
         return self.report
 
     def block(self, nodes) -> None:
@@ -281,10 +290,18 @@ class Executor:
         self.record = rec
         self.report.instructions.append(rec)
         t0 = self.sim.time
+        if self.recorder is not None:
+            self.recorder.begin(self, n, rec)
+        failure = None
         try:
             getattr(self, "x_" + type(n).__name__)(n)
+        except RunFailure as f:
+            rec.outcome, f.recorded, failure = "failed", True, f.message
+            raise
         finally:
             rec.duration_s = self.sim.time - t0
+            if self.recorder is not None:
+                self.recorder.end(self, rec, n, failure)
 
     # -- values --------------------------------------------------------------------------------------
     def value(self, e: ir.Expr):

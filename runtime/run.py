@@ -13,13 +13,13 @@ def connect(gui: bool = False) -> int:
     return p.connect(p.GUI if gui else p.DIRECT)
 
 
-def execute(program, world, options: Options, *, model_dir: Path | None = None, on_step=None) -> Report:
+def execute(program, world, options: Options, *, model_dir: Path | None = None, recorder=None) -> Report:
     """Run a lowered program in a new PyBullet client; the client is closed afterwards."""
     import pybullet as p
 
     client = connect(options.gui)
     try:
-        ex = Executor(program, world, client, options, model_dir=model_dir, on_step=on_step)
+        ex = Executor(program, world, client, options, model_dir=model_dir, recorder=recorder)
         return ex.run()
     finally:
         p.disconnect(physicsClientId=client)

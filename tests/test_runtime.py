@@ -64,7 +64,7 @@ def test_goujon_inserts_the_peg_under_uncertainty(seed, corrected, tmp_path):
     assert bool(corrections) == corrected, "the run shows CORRIGER iterations when the peg met the chamfer"
     plate, peg = pose(report.true_final["plaque"]), pose(report.true_final["goujon"])
     tip, bottom = peg.apply([0, 0, -30]), plate.apply([0, 0, -25])
-    axis_offset = np.linalg.norm((plate.inverse().apply(peg.t))[:2])
+    axis_offset = np.max(np.abs(plate.inverse().apply(peg.t)[:2]))  # along the hole's sides
     assert abs(tip[2] - bottom[2]) < 0.5, tip - bottom  # at the bottom of the hole
     assert axis_offset < 0.6  # inside it (0.5 mm clearance)
 

@@ -1,0 +1,350 @@
+"""Rerun recording of a simulated run (``lmobj run --rerun out.rrd``, ``--spawn``; docs/rerun.md).
+
+:class:`Recorder` is the executor's hook (``Executor(..., recorder=…)``): ``start`` logs the static
+scene, ``step`` is called after every control step, ``begin``/``end`` around every executed IR node,
+``finish`` once at the end (also after a failure). Per-step data (poses, F/T, thresholds, the tool's
+position) is only appended to arrays in ``step`` and sent as columns (``send_columns``) at the end of
+each node, so that recording costs little: a ``log`` call per sample would double the run's time.
+Units: millimetres, newtons, N·m, seconds; timelines ``sim_time`` (simulated seconds) and
+``instruction`` (the index of the executed IR node, from 1).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from lmobj.compiler import ir
+
+SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+GHOST = [120, 200, 255, 90]
+SOLID = {True: [150, 150, 160, 255], False: [230, 140, 40, 255]}
+
+
+def _import_rerun():
+    os.environ.setdefault("RERUN_ANALYTICS", "0")  # no usage data from a spawned viewer
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    return rr, rrb
+
+
+def blueprint(rrb):
+    """The default layout: the 3D scene, force and moment plots, the instruction log."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="world", name="cell"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="sensor/force", name="forces (N, tool frame)"),
+                rrb.TimeSeriesView(origin="sensor/moment", name="moments (N·m, tool frame)"),
+                rrb.TextLogView(origin="log", name="instructions"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def _part(name: str) -> str:
+    """A solid's, component's, feature's or link's name as one entity-path part (escaped as Rerun wants)."""
+    import rerun as rr
+
+    return rr.escape_entity_path_part(name)
+
+
+def _quat_xyzw(pose):
+    w, x, y, z = pose.quaternion()
+    return [float(x), float(y), float(z), float(w)]
+
+
+class Recorder:
+    def __init__(self, program: ir.Program, world, *, path: Path | None = None, spawn: bool = False,
+                 application_id: str = "lmobj"):
+        rr, rrb = _import_rerun()
+        self.rr, self.program, self.world = rr, program, world
+        self.rec = rr.RecordingStream(application_id, recording_id=f"{program.name}")
+        bp = blueprint(rrb)
+        sinks = []
+        if path is not None:
+            sinks.append(rr.FileSink(str(path)))
+        if spawn:
+            try:
+                self.rec.spawn(connect=False, default_blueprint=bp)
+                sinks.append(rr.GrpcSink())
+            except Exception as e:  # noqa: BLE001 - no viewer installed or no display: go on without it
+                import sys
+
+                sys.stderr.write(f"lmobj run: warning: no live viewer ({e}); recording continues\n")
+        if sinks:
+            self.rec.set_sinks(*sinks)
+        self.rec.send_blueprint(bp, make_active=True, make_default=True)
+        self._buf: dict = {}
+        self.index = 0
+        self.threshold: tuple | None = None  # (sensor, value) watched now
+
+    # -- static scene ----------------------------------------------------------------------------
+    def start(self, ex) -> None:
+        rr, rec = self.rr, self.rec
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        movable = set()
+        for name, body in ex.sim.bodies.items():
+            solid = ex.world.solid(name)
+            self._geometry(f"world/solids/{_part(name)}", solid, SOLID[solid.is_fixed])
+            if solid.is_fixed:
+                self._pose(f"world/solids/{_part(name)}", ex.sim.solid_pose(name), static=True)
+            else:
+                movable.add(name)
+                self._geometry(f"world/ghost/{_part(name)}", solid, GHOST)
+        self.movable = sorted(movable)
+        rec.log("world/ghost/tool", rr.Arrows3D(origins=[[0, 0, 0]] * 3, vectors=np.eye(3) * 40.0,
+                                                colors=[[255, 0, 0], [0, 255, 0], [0, 0, 255]]), static=True)
+        self._features(ex)
+        self._robot_geometry(ex)
+        self._set_time(ex)
+
+    def _geometry(self, path: str, solid, color) -> None:
+        rr, rec = self.rr, self.rec
+        for c in solid.components:
+            cpath = f"{path}/{_part(c.name)}"
+            self._pose(cpath, c.pose, static=True)
+            if c.shape == "BOITE":
+                rec.log(cpath, rr.Boxes3D(half_sizes=[[s / 2 for s in c.size]], colors=[color]), static=True)
+            elif c.shape == "CYLINDRE":
+                r, h = c.size
+                rec.log(cpath, rr.Cylinders3D(lengths=[h], radii=[r], colors=[color]), static=True)
+            else:
+                tris = [(f[0], f[i], f[i + 1]) for f in c.faces for i in range(1, len(f) - 1)]
+                rec.log(cpath, rr.Mesh3D(vertex_positions=np.asarray(c.vertices, float), triangle_indices=tris,
+                                         albedo_factor=color), static=True)
+
+    def _features(self, ex) -> None:
+        """The named features the program uses, on their solids (faces outlined, edges, points)."""
+        from lmobj.compiler.world import Feature
+
+        rr, rec = self.rr, self.rec
+        for name in sorted(_feature_names(self.program)):
+            found = [e for e in ex.world.lookup(tuple(name.split("."))) if isinstance(e, Feature)]
+            if not found:
+                continue
+            f = found[0]
+            owner = f.solid.name if f.solid is not None else None
+            if owner == ex.world.robot.tool.name:
+                base = "world/tool/features"
+            elif owner is not None and owner in ex.sim.bodies:
+                base = f"world/solids/{_part(owner)}/features"
+            else:
+                base = "world/features"
+            path = f"{base}/{_part(f.name)}"
+            if f.polygon is not None:
+                rec.log(path, rr.LineStrips3D([np.vstack([f.polygon, f.polygon[:1]])], labels=[f.name]), static=True)
+            elif f.segment is not None:
+                rec.log(path, rr.LineStrips3D([f.segment], labels=[f.name]), static=True)
+            elif f.vector is not None:  # a plane, line or axis without extent: 60 mm of it
+                if f.kind.value in ("PLAN", "FACE"):
+                    u = np.cross(f.vector, [1, 0, 0] if abs(f.vector[0]) < 0.9 else [0, 1, 0])
+                    u /= np.linalg.norm(u)
+                    v = np.cross(f.vector, u)
+                    sq = [f.point + 30 * (a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))]
+                    rec.log(path, rr.LineStrips3D([sq], labels=[f.name]), static=True)
+                else:
+                    rec.log(path, rr.LineStrips3D([[f.point - 30 * f.vector, f.point + 30 * f.vector]],
+                                                  labels=[f.name]), static=True)
+            else:
+                rec.log(path, rr.Points3D([f.point], radii=[1.5], labels=[f.name]), static=True)
+
+    def _robot_geometry(self, ex) -> None:
+        """Each robot link's visual shapes (PyBullet's, from the URDF), in the link's frame."""
+        rr, rec = self.rr, self.rec
+        p, cid, uid = ex.sim.p, ex.sim.client, ex.sim.robot.uid
+        self.links = [-1] + list(range(p.getNumJoints(uid, physicsClientId=cid)))
+        self.link_names = {-1: "base"}
+        for j in self.links[1:]:
+            self.link_names[j] = p.getJointInfo(uid, j, physicsClientId=cid)[12].decode()
+        info = p.getDynamicsInfo(uid, -1, physicsClientId=cid)
+        self.base_inertial = (info[3], info[4])  # the base's centre of mass in its link frame
+        for k, shape in enumerate(p.getVisualShapeData(uid, physicsClientId=cid)):
+            link, geom, dims, mesh, pos, orn, rgba = shape[1], shape[2], shape[3], shape[4], shape[5], shape[6], shape[7]
+            path = f"world/robot/{_part(self.link_names[link])}/visual{k}"
+            color = [int(255 * c) for c in rgba]
+            rec.log(path, rr.Transform3D(translation=[v * 1000 for v in pos], quaternion=list(orn)), static=True)
+            if geom == p.GEOM_BOX:
+                rec.log(path, rr.Boxes3D(half_sizes=[[d * 500 for d in dims]], colors=[color]), static=True)
+            elif geom in (p.GEOM_CYLINDER, p.GEOM_CAPSULE):
+                rec.log(path, rr.Cylinders3D(lengths=[dims[0] * 1000], radii=[dims[1] * 1000], colors=[color]),
+                        static=True)
+            elif geom == p.GEOM_SPHERE:
+                rec.log(path, rr.Ellipsoids3D(radii=[[dims[0] * 1000] * 3], colors=[color]), static=True)
+            elif geom == p.GEOM_MESH and mesh and Path(mesh.decode()).is_file():
+                rec.log(path, rr.Transform3D(translation=[v * 1000 for v in pos], quaternion=list(orn),
+                                             scale=[d * 1000 for d in dims]), static=True)
+                rec.log(path, rr.Asset3D(path=mesh.decode()), static=True)
+
+    # -- per step ----------------------------------------------------------------------------------
+    def _set_time(self, ex) -> None:
+        self.rec.set_time("sim_time", duration=ex.sim.time)
+        self.rec.set_time("instruction", sequence=self.index)
+
+    def _pose(self, path: str, pose, *, static: bool = False) -> None:
+        self.rec.log(path, self.rr.Transform3D(translation=pose.t, quaternion=_quat_xyzw(pose)), static=static)
+
+    def _append(self, key: str, value) -> None:
+        self._buf.setdefault(key, []).append(value)
+
+    def step(self, ex) -> None:
+        t = ex.sim.time
+        self._append("t", t)
+        self._append("i", self.index)
+        self._append("wrench", ex.wrench.copy())
+        self._append("threshold", self.threshold[1] if self.threshold is not None else np.nan)
+        tool = ex.measured_tool()
+        self._append("tool", (tool.t.copy(), _quat_xyzw(tool)))
+        for name in self.movable:
+            pose = ex.sim.solid_pose(name)
+            self._append(f"solid/{name}", (pose.t.copy(), _quat_xyzw(pose)))
+        p, cid, uid = ex.sim.p, ex.sim.client, ex.sim.robot.uid
+        com = p.getBasePositionAndOrientation(uid, physicsClientId=cid)  # link frames (URDF), where the
+        inv = p.invertTransform(*self.base_inertial)                     # visual shapes are placed
+        frames = [p.multiplyTransforms(com[0], com[1], inv[0], inv[1])]
+        frames += [(st[4], st[5]) for st in p.getLinkStates(uid, self.links[1:], computeForwardKinematics=True,
+                                                             physicsClientId=cid)]
+        for link, (pos, orn) in zip(self.links, frames):
+            self._append(f"link/{link}", (np.asarray(pos) * 1000.0, list(orn)))
+
+    def _flush_steps(self) -> None:
+        buf, self._buf = self._buf, {}
+        if not buf.get("t"):
+            return
+        rr, rec = self.rr, self.rec
+        idx = [rr.TimeColumn("sim_time", duration=buf["t"]), rr.TimeColumn("instruction", sequence=buf["i"])]
+        w = np.asarray(buf["wrench"])
+        for k, name in enumerate(SENSORS):
+            group = "force" if k < 3 else "moment"
+            rec.send_columns(f"sensor/{group}/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=w[:, k]))
+        thr = np.asarray(buf["threshold"], float)
+        if np.isfinite(thr).any():
+            keep = np.isfinite(thr)
+            sub = [rr.TimeColumn("sim_time", duration=np.asarray(buf["t"])[keep]),
+                   rr.TimeColumn("instruction", sequence=np.asarray(buf["i"])[keep])]
+            rec.send_columns("sensor/force/threshold", indexes=sub, columns=rr.Scalars.columns(scalars=thr[keep]))
+        for key, path in [("tool", "world/tool")] + [(f"solid/{n}", f"world/solids/{_part(n)}") for n in self.movable] + \
+                [(f"link/{k}", f"world/robot/{_part(self.link_names[k])}") for k in self.links]:
+            rows = buf.get(key)
+            if rows:
+                rec.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(
+                    translation=np.asarray([r[0] for r in rows]), quaternion=np.asarray([r[1] for r in rows])))
+        path_pts = np.asarray([r[0] for r in buf["tool"]])
+        if len(path_pts) > 1:
+            rec.set_time("sim_time", duration=buf["t"][-1])
+            rec.set_time("instruction", sequence=self.index)
+            rec.log(f"world/tool_path/{self.index:04d}", rr.LineStrips3D([path_pts], colors=[[255, 220, 0]]))
+
+    # -- instructions ------------------------------------------------------------------------------
+    def begin(self, ex, node: ir.Node, record) -> None:
+        self._flush_steps()
+        self.index += 1
+        self._set_time(ex)
+        self.threshold = None
+        if isinstance(node, ir.Contact):
+            self.threshold = (node.sensor, node.threshold)
+        elif isinstance(node, ir.MoveFrame) and node.guards:
+            self.threshold = (node.guards[0].sensor, node.guards[0].threshold)
+        elif isinstance(node, ir.Effort) and node.conditions:
+            self.threshold = (node.conditions[0][0], float(ex.value(node.conditions[0][1])))
+        if isinstance(node, ir.Motion) and node.model_after:  # the solver's target (a ghost)
+            for name, pose in node.model_after:
+                if name == ex.tool_name:
+                    self._pose("world/ghost/tool", pose)
+                elif name in self.movable:
+                    self._pose(f"world/ghost/{_part(name)}", pose)
+
+    def end(self, ex, record, node: ir.Node, failure: str | None = None) -> None:
+        self._flush_steps()
+        rr, rec = self.rr, self.rec
+        self._set_time(ex)
+        text = _source_text(node)
+        msg = f"line {record.line}: {text} — {record.node} {record.outcome}"
+        if failure:
+            msg += f": {failure}"
+        level = rr.TextLogLevel.ERROR if record.outcome == "failed" else rr.TextLogLevel.INFO
+        rec.log("log/instructions", rr.TextLog(msg, level=level))
+        if record.node in ("Contact", "Effort") or record.outcome == "guard":
+            reading = ", ".join(f"{SENSORS[k]} {ex.wrench[k]:.1f}" for k in range(3))
+            what = {"failed": "no contact", "guard": "guarded contact made"}.get(record.outcome, "contact made")
+            detail = {k: v for k, v in record.detail.items() if k != "reading"}
+            rec.log("log/contacts", rr.TextLog(f"line {record.line}: {what} ({reading} N) {detail or ''}".rstrip(),
+                                               level=rr.TextLogLevel.WARN if record.outcome == "failed"
+                                               else rr.TextLogLevel.INFO))
+
+    def finish(self, ex, report) -> None:
+        """Final poses (after the last settle) and the outcome; flushes the recording."""
+        self._flush_steps()
+        rr, rec = self.rr, self.rec
+        self.index += 1  # the outcome is an entry of its own on the instruction timeline
+        self._set_time(ex)
+        for name in self.movable:
+            self._pose(f"world/solids/{_part(name)}", ex.sim.solid_pose(name))
+        self._pose("world/tool", ex.measured_tool())
+        if report.status == "ok":
+            rec.log("log/instructions", rr.TextLog(f"the program ran to its end ({report.sim_time_s:.2f} s)",
+                                                   level=rr.TextLogLevel.INFO))
+        else:
+            f = report.failure
+            rec.log("log/instructions", rr.TextLog(f"failed at line {f['line']}: {f['instr']}: {f['message']}",
+                                                   level=rr.TextLogLevel.ERROR))
+        rec.flush()
+        rec.disconnect()
+
+
+def _source_text(node: ir.Node) -> str:
+    """The instruction as written, its first line without a comment ("…" when it goes on)."""
+    if node.span is None:
+        return node.instr
+    lines = node.span.text.splitlines()
+    first = lines[0].split(";")[0].rstrip()
+    return first + (" …" if len(lines) > 1 else "")
+
+
+def _feature_names(program: ir.Program) -> set[str]:
+    """Names of the features the program's relations name (as written in the IR's relation texts)."""
+    import re
+
+    texts = set()
+    for n in ir.walk(program.body):
+        if isinstance(n, ir.Motion) and n.solved is not None:
+            texts.update(r[0] for r in n.solved.residuals)
+        for attr in ("guards", "maintained"):
+            texts.update(g.text for g in getattr(n, attr, ()) or ())
+        for attr in ("relations",):
+            texts.update(r.text for r in getattr(n, attr, ()) or ())
+        for e in _exprs(n):
+            if isinstance(e, ir.EVerify):
+                texts.update(r.text for r in e.relations)
+    names = set()
+    for t in texts:
+        m = re.match(r"\(\s*(\S+)\s+SUR\s+(\S+?)\s*\)\s*$", t, re.I)
+        if m:
+            names.update(m.groups())
+    return names
+
+
+def _exprs(n):
+    for attr in ("condition", "test"):
+        e = getattr(n, attr, None)
+        if e is not None:
+            yield from _walk_expr(e)
+    if isinstance(n, ir.Cond):
+        for test, _ in n.clauses:
+            if test is not None:
+                yield from _walk_expr(test)
+
+
+def _walk_expr(e):
+    yield e
+    for attr in ("left", "right", "operand", "x", "y", "z"):
+        c = getattr(e, attr, None)
+        if c is not None:
+            yield from _walk_expr(c)
+    for c in getattr(e, "operands", ()) or ():
+        yield from _walk_expr(c)

@@ -1,0 +1,135 @@
+"""Rerun recordings read back with Rerun's own query API (a local catalog server on 127.0.0.1)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from lmobj.compiler.pipeline import compile_program
+from lmobj.runtime.executor import Options
+from lmobj.runtime.run import execute
+
+from test_runtime import EX
+
+rr = pytest.importorskip("rerun")
+pytest.importorskip("datafusion")  # rerun-sdk[catalog]
+os.environ["RERUN_ANALYTICS"] = "0"
+
+
+def record(program, out, **options):
+    from lmobj.runtime.record import Recorder
+
+    r = compile_program(program, target=None)
+    recorder = Recorder(r.ir, r.world, path=out)
+    return execute(r.ir, r.world, Options(**options), model_dir=out.parent, recorder=recorder)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rrd")
+    ok = record(EX / "annexe-a" / "simplifie.lmo", d / "ok.rrd", uncertainty=(1.0, 1.0), seed=3)
+    failed = record(EX / "annexe-a" / "simplifie.lmo", d / "failed.rrd", displace=(("coin", (0, 0, -20)),))
+    assert ok.status == "ok" and failed.status == "failed"
+    with rr.server.Server(host="127.0.0.1", datasets={"ok": [str(d / "ok.rrd")],
+                                                      "failed": [str(d / "failed.rrd")]}) as server:
+        client = server.client()
+        yield {"ok": (ok, client.get_dataset("ok")), "failed": (failed, client.get_dataset("failed"))}
+
+
+def table(dataset, contents, index="sim_time"):
+    return dataset.filter_contents(contents).reader(index=index).to_pandas()
+
+
+def column(df, entity, component):
+    name = f"{entity}:{component}"
+    return [v for v in df[name] if v is not None and len(v)] if name in df else []
+
+
+def entities(dataset) -> set[str]:
+    return {c.name.split(":")[0] for c in dataset.schema().component_columns()}
+
+
+def test_documented_entity_paths_exist(runs):
+    _, ds = runs["ok"]
+    paths = entities(ds)
+    expected = {"/world", "/world/solids/bloc", "/world/solids/bloc/corps", "/world/solids/coin/sol",
+                "/world/solids/table/plateau", "/world/tool", "/world/ghost/bloc", "/world/ghost/tool",
+                "/world/solids/bloc/features/face-F1", "/world/solids/coin/features/face-B1",
+                "/world/solids/bloc/features/point-P3", "/world/robot/base", "/world/robot/gripper_base",
+                "/log/instructions", "/log/contacts", "/sensor/force/threshold"}
+    expected |= {f"/sensor/force/{s}" for s in ("Fx", "Fy", "Fz")} | {f"/sensor/moment/{s}" for s in ("Mx", "My", "Mz")}
+    assert expected <= paths, sorted(expected - paths)
+    assert any(p.startswith("/world/tool_path/") for p in paths)
+    assert any(p.startswith("/world/robot/link_3/visual") for p in paths)
+
+
+def test_one_log_entry_per_executed_instruction_with_its_line(runs):
+    report, ds = runs["ok"]
+    texts = [t[0] for t in column(table(ds, ["/log/instructions"], "instruction"), "/log/instructions", "TextLog:text")]
+    entries, last = texts[:-1], texts[-1]
+    assert len(entries) == len(report.instructions)
+    for text, rec in zip(entries, report.instructions):
+        assert text.startswith(f"line {rec.line}: ") and text.endswith(f"{rec.node} {rec.outcome}"), text
+    assert last.startswith("the program ran to its end")
+
+
+def test_force_series_has_one_sample_per_control_step_and_the_report_peak(runs):
+    report, ds = runs["ok"]
+    df = table(ds, ["/sensor/force/**"])
+    fx, fy, fz = (np.array([v[0] for v in column(df, f"/sensor/force/{s}", "Scalars:scalars")]) for s in ("Fx", "Fy", "Fz"))
+    assert len(fz) == len(report.trace)
+    assert np.allclose(fz, [row[4] for row in report.trace], atol=1e-6)
+    peak = float(np.max(np.sqrt(fx ** 2 + fy ** 2 + fz ** 2)))
+    assert peak == pytest.approx(max(r.peak_force for r in report.instructions), abs=1e-6)
+    thresholds = column(df, "/sensor/force/threshold", "Scalars:scalars")
+    assert thresholds and {v[0] for v in thresholds} <= {-15.0, 15.0}
+
+
+def test_the_cubes_last_logged_pose_is_the_reports_true_final_pose(runs):
+    report, ds = runs["ok"]
+    df = table(ds, ["/world/solids/bloc"])
+    translations = column(df, "/world/solids/bloc", "Transform3D:translation")
+    quaternions = column(df, "/world/solids/bloc", "Transform3D:quaternion")
+    final = report.true_final["bloc"]
+    t = np.array([float(v) for v in np.concatenate([np.ravel(x) for x in translations[-1]])])
+    assert np.allclose(t, final["position"], atol=1e-5)
+    q = np.array([float(v) for v in np.concatenate([np.ravel(x) for x in quaternions[-1]])])  # x y z w
+    assert np.allclose(np.abs([q[3], *q[:3]]), np.abs(final["quaternion"]), atol=1e-6)
+
+
+def test_a_failed_run_is_readable_and_ends_with_the_failure(runs):
+    report, ds = runs["failed"]
+    df = table(ds, ["/log/instructions"], "instruction")
+    texts = [t[0] for t in column(df, "/log/instructions", "TextLog:text")]
+    levels = [t[0] for t in column(df, "/log/instructions", "TextLog:level")]
+    assert texts[-1].startswith("failed at line 8: REALISER-C: no contact within dis-max 4.0 mm")
+    assert levels[-1] == "ERROR" and levels[-2] == "ERROR"  # the failing node's entry, then the outcome
+    assert len(texts) == len(report.instructions) + 1
+
+
+def test_cli_failed_run_still_writes_a_readable_recording(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "failed.rrd"
+    p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "annexe-a" / "simplifie.lmo"),
+                        "--displace", "coin=0,0,-20", "--rerun", str(out)], capture_output=True, text=True)
+    assert p.returncode == 3, p.stderr
+    with rr.server.Server(host="127.0.0.1", datasets={"cli": [str(out)]}) as server:
+        ds = server.client().get_dataset("cli")
+        texts = [t[0] for t in column(table(ds, ["/log/instructions"], "instruction"), "/log/instructions",
+                                      "TextLog:text")]
+    assert texts[-1].startswith("failed at line 8")
+
+
+def test_no_rerun_import_without_a_recording():
+    import subprocess
+    import sys
+
+    code = ("import sys; from lmobj.runtime.cli import run_main; import argparse; "
+            "from lmobj.compiler.cli import lmobj_main; rc = lmobj_main(['run', sys.argv[1]]); "
+            "assert rc == 0; assert 'rerun' not in sys.modules, 'rerun imported'")
+    p = subprocess.run([sys.executable, "-c", code, str(EX / "cube" / "cube.lmo")], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
