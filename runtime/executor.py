@@ -396,9 +396,8 @@ class Executor:
     def _go(self, n, targets, mode, speed, guards) -> None:
         if guards:
             # GARDE watches for a contact made during the move: a guard whose contact is already made
-            # when the move starts is armed once its reading has fallen back below the threshold (also
-            # firing when the reading grows well beyond its start stopped more goujon retries than it
-            # saved: docs/runtime.md)
+            # when the move starts is armed once its reading has fallen back below the threshold
+            # (docs/runtime.md: why not also when the reading grows beyond its start)
             armed = {id(g): not self.primitives.passed(self.wrench[g.sensor], g.threshold) for g in guards}
 
             def stop(w):
