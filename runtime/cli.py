@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME = 0, 1, 2, 3
+EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
 
 def parse_uncertainty(text: str) -> tuple[float, float]:
@@ -135,6 +135,23 @@ def _describe_failure(report) -> str:
     return f"{where}: error: {f['instr']} failed: {f['message']}"
 
 
+def _error(e: Exception) -> int:
+    from .executor import OptionError
+
+    if isinstance(e, OptionError):
+        sys.stderr.write(f"lmobj run: error: {e}\n")
+        return EXIT_USAGE
+    if isinstance(e, OSError):
+        sys.stderr.write(f"lmobj run: error: {e}\n")
+        return EXIT_INPUT
+    import traceback
+
+    sys.stderr.write("lmobj run: internal error (a bug in lmobj; please report it with the program and this "
+                     f"message): {type(e).__name__}: {e}\n")
+    sys.stderr.write("".join(traceback.format_exception(e)[-3:]))
+    return EXIT_INTERNAL
+
+
 def run_main(args) -> int:
     if args.trials is not None:
         if args.trials < 1 or args.jobs < 1:
@@ -146,12 +163,8 @@ def run_main(args) -> int:
         return code
     try:
         report = _one(args, result, args.seed)
-    except ValueError as e:
-        sys.stderr.write(f"lmobj run: error: {e}\n")
-        return EXIT_USAGE
-    except OSError as e:
-        sys.stderr.write(f"lmobj run: error: {e}\n")
-        return EXIT_INPUT
+    except Exception as e:  # noqa: BLE001 - options, files, or a bug: a message, never a traceback
+        return _error(e)
     if report.status != "ok":
         sys.stderr.write(_describe_failure(report) + "\n")
         return EXIT_RUNTIME
@@ -189,17 +202,20 @@ def _trials(args) -> int:
     _compiled[(args.file, args.world)] = result
     seeds = list(range(args.trials))
     rows = []
-    if args.jobs > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    try:
+        if args.jobs > 1:
+            from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-            for i, row in enumerate(pool.map(_trial, [(args, s) for s in seeds])):
-                rows.append(row)
+            with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+                for i, row in enumerate(pool.map(_trial, [(args, s) for s in seeds])):
+                    rows.append(row)
+                    _progress(i + 1, len(seeds))
+        else:
+            for i, s in enumerate(seeds):
+                rows.append(_trial((args, s)))
                 _progress(i + 1, len(seeds))
-    else:
-        for i, s in enumerate(seeds):
-            rows.append(_trial((args, s)))
-            _progress(i + 1, len(seeds))
+    except Exception as e:  # noqa: BLE001 - options, files, or a bug: a message, never a traceback
+        return _error(e)
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     ok = sum(r[1] == "ok" for r in rows)

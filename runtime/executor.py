@@ -50,6 +50,10 @@ class Options:
     displace: tuple = ()  # (solid, (dx, dy, dz) mm): move a solid's true pose on top of the uncertainty
 
 
+class OptionError(ValueError):
+    """An option names something the world does not have (``--displace nowhere=…``)."""
+
+
 class RunFailure(Exception):
     """A primitive failed (thesis §4.4: the program stops); ``node`` is the IR node that failed."""
 
@@ -131,7 +135,7 @@ class Executor:
                            for name, pose in nominal.items() if name != self.tool_name}
         for name, d in options.displace:
             if name not in self.true_start:
-                raise ValueError(f"no solid `{name}` to displace (solids: {', '.join(sorted(self.true_start))})")
+                raise OptionError(f"no solid `{name}` to displace (solids: {', '.join(sorted(self.true_start))})")
             p0 = self.true_start[name]
             self.true_start[name] = Pose(p0.R, p0.t + np.asarray(d, float))
         self.sim = SimWorld(world, client, self.true_start)

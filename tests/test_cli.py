@@ -202,9 +202,13 @@ def test_check_does_not_import_the_simulation_stack():
     assert r.stdout.strip() == "0 []", r.stdout + r.stderr
 
 
-def test_importtime_of_the_check_path():
+@pytest.mark.parametrize("args", [["--check", "-q"], ["--target", "lm", "-q", "-o", "{out}"]])
+def test_importtime_of_the_check_and_lm_paths(args, tmp_path):
+    """Checking and compiling to LM import neither the simulator nor the recorder (SPEC §1)."""
+    argv = [a.format(out=tmp_path / "out.lm") for a in args] + [str(ANNEXE)]
     r = subprocess.run([sys.executable, "-X", "importtime", "-c",
-                        f"from lmobj.compiler.cli import lmobjc_main; lmobjc_main(['--check', '-q', {str(ANNEXE)!r}])"],
+                        f"from lmobj.compiler.cli import lmobjc_main; raise SystemExit(lmobjc_main({argv!r}))"],
                        capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
     imported = {line.split("|")[-1].strip().split(".")[0] for line in r.stderr.splitlines() if "|" in line}
     assert not imported & {"pybullet", "rerun", "toppra"}, sorted(imported & {"pybullet", "rerun", "toppra"})
