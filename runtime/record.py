@@ -69,20 +69,51 @@ class Recorder:
         sinks = []
         if path is not None:
             sinks.append(rr.FileSink(str(path)))
+        self.viewer = None
         if spawn:
-            try:
-                self.rec.spawn(connect=False, default_blueprint=bp)
-                sinks.append(rr.GrpcSink())
-            except Exception as e:  # noqa: BLE001 - no viewer installed or no display: go on without it
-                import sys
-
-                sys.stderr.write(f"lmobj run: warning: no live viewer ({e}); recording continues\n")
+            url = self._spawn_viewer()
+            if url is not None:
+                sinks.append(rr.GrpcSink(url))
         if sinks:
             self.rec.set_sinks(*sinks)
         self.rec.send_blueprint(bp, make_active=True, make_default=True)
         self._buf: dict = {}
         self.index = 0
         self.threshold: tuple | None = None  # (sensor, value) watched now
+
+    def _spawn_viewer(self, timeout_s: float = 8.0) -> str | None:
+        """Start a Rerun viewer bound to the loopback interface on a free port; its gRPC URL, or None
+        (with a warning) when it cannot start (no display, no viewer binary)."""
+        import socket
+        import subprocess
+        import sys
+        import time
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        env = {**os.environ, "RERUN_ANALYTICS": "0"}
+        try:
+            self.viewer = subprocess.Popen([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", "--port", str(port)],
+                                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        except OSError as e:
+            sys.stderr.write(f"lmobj run: warning: no live viewer ({e}); the run goes on\n")
+            return None
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.viewer.poll() is not None:
+                why = (self.viewer.stderr.read() or b"").decode(errors="replace").strip().splitlines()
+                sys.stderr.write("lmobj run: warning: the Rerun viewer did not start"
+                                 f"{': ' + why[-1] if why else ''}; the run goes on\n")
+                return None
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    return f"rerun+http://127.0.0.1:{port}/proxy"
+            time.sleep(0.1)
+        sys.stderr.write(f"lmobj run: warning: the Rerun viewer did not listen on port {port} in time; "
+                         "the run goes on without it\n")
+        self.viewer.terminate()
+        return None
 
     # -- static scene ----------------------------------------------------------------------------
     def start(self, ex) -> None:

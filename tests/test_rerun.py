@@ -133,3 +133,14 @@ def test_no_rerun_import_without_a_recording():
             "assert rc == 0; assert 'rerun' not in sys.modules, 'rerun imported'")
     p = subprocess.run([sys.executable, "-c", code, str(EX / "cube" / "cube.lmo")], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
+
+
+def test_spawn_without_a_display_warns_and_runs_on(tmp_path):
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")}
+    p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "cube" / "cube.lmo"), "--spawn"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "warning:" in p.stderr and "the run goes on" in p.stderr and "Traceback" not in p.stderr
