@@ -8,9 +8,20 @@ from .executor import Executor, Options, Report
 
 
 def connect(gui: bool = False) -> int:
+    """A new PyBullet physics client: DIRECT (headless), or GUI (a window; needs a display)."""
+    import os
+    import sys
+
     import pybullet as p
 
-    return p.connect(p.GUI if gui else p.DIRECT)
+    from .executor import OptionError
+
+    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise OptionError("--gui needs a display (DISPLAY is not set); run headless without it")
+    client = p.connect(p.GUI if gui else p.DIRECT)
+    if client < 0:
+        raise OptionError("PyBullet could not open a window for --gui")
+    return client
 
 
 def execute(program, world, options: Options, *, model_dir: Path | None = None, recorder=None) -> Report:

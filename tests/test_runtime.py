@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -123,7 +124,10 @@ def test_cli_run_ok_and_usage_errors(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "ran to its end" in p.stdout
     assert (tmp_path / "h.txt").read_text().splitlines()[1] == "(LIER pince cube)"
-    for bad in (["--uncertainty", "1"], ["--displace", "nowhere=1,2,3"], ["--trials", "0"]):
+    bads = [["--uncertainty", "1"], ["--displace", "nowhere=1,2,3"], ["--trials", "0"], ["--acceleration", "-1"]]
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        bads.append(["--gui"])  # headless: a clear error, not PyBullet killing the process
+    for bad in bads:
         p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "cube" / "cube.lmo"), *bad],
                            capture_output=True, text=True)
         assert p.returncode == 2, (bad, p.stderr)
