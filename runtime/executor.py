@@ -511,7 +511,8 @@ class Executor:
         if saved is None and n.path is not None and self.model_dir is not None:
             saved = load(self.model_dir / n.path, self.model)
         if saved is None:
-            raise RunFailure(f"no saved model `{n.path}`", n)
+            where = f" and there is no file {self.model_dir / n.path}" if n.path and self.model_dir else ""
+            raise RunFailure(f"no saved model `{n.path}`: this run did not save it{where}", n)
         tool, saves = self.model.tool, self.model.saves
         self.model = saved.copy()
         self.model.tool, self.model.saves = tool, saves

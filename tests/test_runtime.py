@@ -225,3 +225,20 @@ def test_friction_opposes_sliding_in_the_sensor_reading():
     fz = np.array([w[2] for w in readings[5:]])
     assert np.all(fx < 0), fx
     assert np.all(np.abs(fx) <= 0.3 * np.abs(fz) * 1.2)  # Coulomb: |Ft| ≤ µ |Fn|, µ = 0.3
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_programs_run_without_internal_errors(seed, tmp_path):
+    """The lowering fuzz's random programs (contacts, corrections, loops, saves) under uncertainty: each
+    runs to its end or stops with a located RunFailure — never another exception."""
+    from test_lower_fuzz import WORLD, program
+
+    path = tmp_path / "p.lmo"
+    path.write_text(f'(INIT-GEO "{WORLD}")\n' + program(seed), encoding="utf-8")
+    r = compile_program(path, target=None)
+    if not r.ok:
+        pytest.skip("the lowering refuses this one (E901/E903)")
+    report = execute(r.ir, r.world, Options(uncertainty=(1.0, 1.0), seed=seed), model_dir=tmp_path)
+    assert report.status in ("ok", "failed")
+    if report.status == "failed":
+        assert report.failure["line"] and report.failure["message"]
