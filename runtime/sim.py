@@ -139,8 +139,8 @@ class SimWorld:
 
     def _add_solid(self, solid, solid2world: Pose) -> Body:
         """A FIXE solid: one static body per component, each at the solid's pose. A movable solid: one
-        multibody, its first component the base and the others fixed links (a hull as a link keeps
-        PyBullet's margin: make a movable solid's hull its first component)."""
+        multibody, a component the base (a hull if it has one) and the others fixed links (a second hull,
+        as a link, keeps PyBullet's margin)."""
         p, cid = self.p, self.client
         pos, orn = to_bullet(solid2world)
         if solid.is_fixed:
@@ -152,7 +152,9 @@ class SimWorld:
                 self._dynamics(uid, -1, c.shape)
                 uids.append(uid)
             return Body(solid.name, uids[0], Pose.identity(), tuple(uids))
-        parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(solid.components)]
+        # a hull, if there is one, is the base: only a base's collision margin can be removed
+        components = sorted(solid.components, key=lambda c: c.shape != "POLYEDRE")
+        parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(components)]
         masses = [DENSITY * v * 1e-9 for _, _, v, _ in parts]  # each component's mass at its centroid
         c0, shape0, _, com0 = parts[0]
         links = parts[1:]
@@ -277,16 +279,18 @@ class SimWorld:
     def attach(self, obj: str, to: str | None) -> None:
         """Weld ``obj`` at its current relative pose to the tool link (``to`` None) or to solid ``to``."""
         p, cid = self.p, self.client
-        child = self.bodies[obj]
-        if to is None:
-            parent_uid, parent_link = self.robot.uid, self.robot.tool_link
-        else:
-            parent_uid, parent_link = self.bodies[to].uid, -1
-        rel = concat(self._com_pose(child.uid, -1), self._com_pose(parent_uid, parent_link).inverse())
-        pos, orn = to_bullet(rel)  # the child's centre of mass in the parent's centre-of-mass frame
-        cons = p.createConstraint(parent_uid, parent_link, child.uid, -1, p.JOINT_FIXED, [0, 0, 0], pos,
-                                  [0, 0, 0], parentFrameOrientation=orn, physicsClientId=cid)
-        p.changeConstraint(cons, maxForce=WELD_FORCE, physicsClientId=cid)
+        cons = None
+        if obj in self.bodies and (to is None or to in self.bodies):  # a solid without components has no body
+            child = self.bodies[obj]
+            if to is None:
+                parent_uid, parent_link = self.robot.uid, self.robot.tool_link
+            else:
+                parent_uid, parent_link = self.bodies[to].uid, -1
+            rel = concat(self._com_pose(child.uid, -1), self._com_pose(parent_uid, parent_link).inverse())
+            pos, orn = to_bullet(rel)  # the child's centre of mass in the parent's centre-of-mass frame
+            cons = p.createConstraint(parent_uid, parent_link, child.uid, -1, p.JOINT_FIXED, [0, 0, 0], pos,
+                                      [0, 0, 0], parentFrameOrientation=orn, physicsClientId=cid)
+            p.changeConstraint(cons, maxForce=WELD_FORCE, physicsClientId=cid)
         self.welds[obj] = (cons, to)
         if to is None:
             self.held = obj
@@ -306,6 +310,8 @@ class SimWorld:
             self._robot_collisions(name, True)
 
     def _robot_collisions(self, obj: str, enable: bool) -> None:
+        if obj not in self.bodies:
+            return
         for link in self.robot.sensor_links:
             self.p.setCollisionFilterPair(self.robot.uid, self.bodies[obj].uid, link, -1, int(enable),
                                           physicsClientId=self.client)
@@ -334,7 +340,7 @@ class SimWorld:
         directions, which would give friction the wrong sign.)"""
         p, cid = self.p, self.client
         robot = self.robot.uid
-        carried = {self.bodies[n].uid for n in self.carried()}
+        carried = {self.bodies[n].uid for n in self.carried() if n in self.bodies}
         sensor_links = set(self.robot.sensor_links)
 
         def on_mover(uid: int, link: int) -> bool:

@@ -242,3 +242,16 @@ def test_random_programs_run_without_internal_errors(seed, tmp_path):
     assert report.status in ("ok", "failed")
     if report.status == "failed":
         assert report.failure["line"] and report.failure["message"]
+
+
+def test_cylinders_compound_solids_and_solids_without_components(tmp_path):
+    """A cylinder and a box-plus-hull solid are picked and placed; a solid without components is only
+    in the model (its frame is still a target)."""
+    report = run(HERE / "shapes.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    assert "repere-seul" not in report.true_final and "repere-seul" in report.model_final
+    for name, target in (("rouleau", [550, -150, 25]), ("coin-l", [550, 150, 10])):
+        dist, ang = error(pose(report.true_final[name]), Pose.from_translation(target))
+        assert dist < 1.0 and ang < 0.5, (name, dist, ang)
+    dist, _ = error(pose(report.true_final["pince"]), Pose.from_quaternion([0, 1, 0, 0], [500, 0, 150]))
+    assert dist < 1.0
