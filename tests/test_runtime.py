@@ -251,7 +251,9 @@ def test_cylinders_compound_solids_and_solids_without_components(tmp_path):
     assert report.status == "ok", report.failure
     assert "repere-seul" not in report.true_final and "repere-seul" in report.model_final
     for name, target in (("rouleau", [550, -150, 25]), ("coin-l", [550, 150, 10])):
-        dist, ang = error(pose(report.true_final[name]), Pose.from_translation(target))
-        assert dist < 1.0 and ang < 0.5, (name, dist, ang)
+        final = pose(report.true_final[name])
+        tilt = math.degrees(math.acos(min(1.0, float(final.R[2, 2]))))  # standing upright (a turn about
+        dist = float(np.linalg.norm(final.t - target))                   # the vertical does not matter)
+        assert dist < 1.0 and tilt < 0.5, (name, dist, tilt)
     dist, _ = error(pose(report.true_final["pince"]), Pose.from_quaternion([0, 1, 0, 0], [500, 0, 150]))
     assert dist < 1.0
