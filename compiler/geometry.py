@@ -90,7 +90,8 @@ def quaternion_to_matrix(q) -> np.ndarray:
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) with ``w >= 0`` (Shepperd's method)."""
+    """Unit quaternion (w, x, y, z) with ``w >= 0`` (Shepperd's method); for a half turn (w = 0), the first
+    non-zero of x, y, z is positive."""
     m = np.asarray(R, dtype=float)
     tr = m[0, 0] + m[1, 1] + m[2, 2]
     if tr > 0:
@@ -106,7 +107,12 @@ def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
         s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
         q = np.array([(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s])
     q = q / np.linalg.norm(q)
-    return -q if q[0] < 0 else q
+    # q and −q are the same rotation: the first component that is not (numerically) zero is positive, so
+    # that a half turn (w = ±1e-17) does not flip sign with rounding noise
+    for c in q:
+        if abs(c) > 1e-12:
+            return -q if c < 0 else q
+    return q  # pragma: no cover - a unit quaternion has a non-zero component
 
 
 def newell_normal(polygon: np.ndarray) -> np.ndarray:

@@ -732,23 +732,34 @@ def _min_norm(rels: list[Rel], x: np.ndarray, centre: np.ndarray, L: float,
     x = project(clamp(np.asarray(x, float)))
     if not solved(x):
         return x, False
+    radius = 1.0  # trust region, in units of ``limit``
     for _ in range(iterations):
         g, J = f(x, jacobian=True)
         Jz = J / w
         z = w * x
-        # The tangent space of the solutions: the null space of Jz.
-        _, sv, Vt = np.linalg.svd(Jz)
-        rank = int(np.sum(sv > 1e-8 * max(1.0, float(sv.max()) if sv.size else 1.0)))
-        N = Vt[rank:].T
-        dz = -N @ (N.T @ z)
+        # the nearest point to the start on the constraints' linearisation: z' = Jz⁺ (Jz z − g); at its
+        # fixed point g = 0 and z lies in Jz's row space, normal to the solutions (a constrained minimum)
+        dz = np.linalg.lstsq(Jz, Jz @ z - g, rcond=1e-8)[0] - z
         scale = float(np.max(np.abs(dz) / limit)) if dz.size else 0.0
-        if scale > 1.0:
-            dz = dz / scale
-        x_new = project(clamp((z + dz) / w))
-        if not solved(x_new):  # the step left the solutions for good: keep the last solution
+        if scale > radius:
+            dz = dz * (radius / scale)
+        predicted = float(z @ z - (z + dz) @ (z + dz))
+        if predicted <= 1e-20 * (1.0 + float(z @ z)):
             break
-        moved = float(np.linalg.norm(w * x_new - z))
-        x = x_new
+        y = project(clamp((z + dz) / w))
+        zy = w * y
+        actual = float(z @ z - zy @ zy)
+        if not solved(y) or actual <= 0.25 * predicted:  # the curvature of the solutions: a smaller region
+            radius /= 4.0
+            if actual > 0 and solved(y):
+                x = y
+            if radius < 1e-9:
+                break
+            continue
+        if actual > 0.75 * predicted and scale >= radius:
+            radius = min(radius * 2.0, 8.0)
+        moved = float(np.linalg.norm(zy - z))
+        x = y
         if moved <= 1e-10 * (1.0 + float(np.linalg.norm(z))):
             break
     g = f(x)
@@ -836,10 +847,15 @@ def global_(rels: list[Rel], seeds: list[Motion] = ()) -> Solution:
 def _best_from(rels, starts, centre, L) -> Motion | None:
     best = None
     f = _System(rels, centre, L)
+    w = np.array([ROTATION_WEIGHT] * 3 + [1.0] * 3)
+    reached: list[np.ndarray] = []
     for x0 in starts:
         x1 = _least_squares(rels, x0, centre, L)  # reach the solutions...
         if float(np.max(np.abs(f(x1)))) > 1e-8 * max(1.0, L / 10):
             continue  # a local minimum of the violation, not a solution
+        if any(float(np.linalg.norm(w * (x1 - r))) <= 1e-6 * (1.0 + L) for r in reached):
+            continue  # the same solution as from an earlier start: the same nearest one
+        reached.append(x1)
         x, converged = _min_norm(rels, x1, centre, L)  # ...then the one nearest the start
         if not converged:
             continue
