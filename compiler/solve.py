@@ -274,19 +274,27 @@ def solve_one(rel: Rel) -> Single:
         axis, angle = m.axis_angle()
         return Single(m, axis if angle > 0 else None)
     warnings: list[str] = []
+
+    def onto(v_from, v_to, half_turn: str, centre_of):
+        """(R, axis, centre) turning ``v_from`` onto ``v_to``; None when no turn is needed. A half turn
+        is about an axis chosen deterministically, centred on the mover's point, with a warning."""
+        R, axis, angle = rotation_between(v_from, v_to)
+        if angle == 0.0:
+            return None
+        if angle == np.pi:
+            warnings.append(f"{rel.text}: {half_turn}")
+            return R, axis, a.point
+        return R, axis, centre_of()
+
     if kind == "line-line":
         v1, v2 = a.direction, b.direction
-        target = v2 if rel.oriented or np.dot(v1, v2) >= 0 else -v2
-        R, axis, angle = rotation_between(v1, target)
-        if angle == 0.0:
+        turn = onto(v1, v2 if rel.oriented or np.dot(v1, v2) >= 0 else -v2,
+                    "the axes point in opposite directions; turned half a turn about an axis chosen "
+                    "deterministically",
+                    lambda: _line_centre(a, common_perpendicular_feet(a.point, v1, b.point, v2)[0]))
+        if turn is None:
             return translation_only()
-        if angle == np.pi:
-            centre = a.point
-            warnings.append(f"{rel.text}: the axes point in opposite directions; turned half a turn about an "
-                            f"axis chosen deterministically")
-        else:
-            k1, _ = common_perpendicular_feet(a.point, v1, b.point, v2)
-            centre = _line_centre(a, k1)
+        R, axis, centre = turn
     elif kind == "line-plane":
         v1, n = a.direction, b.direction
         s = float(np.dot(v1, n))
@@ -304,22 +312,21 @@ def solve_one(rel: Rel) -> Single:
         centre = _line_centre(a, x)
     elif kind == "plane-plane":
         n1, n2 = a.direction, b.direction
-        target = -n2 if rel.faces or np.dot(n1, n2) < 0 else n2
-        R, axis, angle = rotation_between(n1, target)
-        if angle == 0.0:
-            return translation_only()
-        if angle == np.pi:
-            centre = a.point
-            warnings.append(f"{rel.text}: the faces look the same way; the mover is turned over (half a turn "
-                            f"about an axis chosen deterministically, thesis Figure 2.4)")
-        else:
+
+        def plane_centre():
             lp, ld = plane_plane_line(a.point, n1, b.point, n2)
             if a.real and a.polygon is not None:
-                centre = nearest_point_to_line_in_plane(a.polygon, lp, ld, n1, a.point)
-            elif a.real and a.disk_radius is not None:
-                centre = nearest_point_of_disk_to_line(a.point, a.disk_radius, lp, ld, n1)
-            else:  # a virtual plane, or a face without extent: the thesis's point
-                centre = project_on_line(a.point, lp, ld)
+                return nearest_point_to_line_in_plane(a.polygon, lp, ld, n1, a.point)
+            if a.real and a.disk_radius is not None:
+                return nearest_point_of_disk_to_line(a.point, a.disk_radius, lp, ld, n1)
+            return project_on_line(a.point, lp, ld)  # a virtual plane, or a face without extent
+
+        turn = onto(n1, -n2 if rel.faces or np.dot(n1, n2) < 0 else n2,
+                    "the faces look the same way; the mover is turned over (half a turn about an axis "
+                    "chosen deterministically, thesis Figure 2.4)", plane_centre)
+        if turn is None:
+            return translation_only()
+        R, axis, centre = turn
     else:  # pragma: no cover - the checker refuses other combinations
         raise ValueError(kind)
     turned = Motion(R, centre, np.zeros(3))
