@@ -152,7 +152,27 @@ def _error(e: Exception) -> int:
     return EXIT_INTERNAL
 
 
+def _check_paths(args) -> str | None:
+    """What is wrong with the command's files, before anything runs (None: nothing)."""
+    if args.file.suffix.lower() == ".lmw":
+        return f"{args.file} is a world file: run a program (.lmo) with it (--world)"
+    for option, path in (("--report", args.report), ("--history", args.history), ("--rerun", args.rerun),
+                         ("--model-dir", args.model_dir)):
+        if path is None:
+            continue
+        folder = path if option == "--model-dir" else (path.parent if str(path.parent) else Path("."))
+        if not folder.is_dir():
+            return f"{option} {path}: folder {folder} does not exist"
+        if option != "--model-dir" and path.is_dir():
+            return f"{option} {path} is a folder"
+    return None
+
+
 def run_main(args) -> int:
+    problem = _check_paths(args)
+    if problem is not None:
+        sys.stderr.write(f"lmobj run: error: {problem}\n")
+        return EXIT_USAGE
     if args.trials is not None:
         if args.trials < 1 or args.jobs < 1:
             sys.stderr.write("lmobj run: error: --trials and --jobs must be at least 1\n")

@@ -124,7 +124,8 @@ def test_cli_run_ok_and_usage_errors(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "ran to its end" in p.stdout
     assert (tmp_path / "h.txt").read_text().splitlines()[1] == "(LIER pince cube)"
-    bads = [["--uncertainty", "1"], ["--displace", "nowhere=1,2,3"], ["--trials", "0"], ["--acceleration", "-1"]]
+    bads = [["--uncertainty", "1"], ["--displace", "nowhere=1,2,3"], ["--trials", "0"], ["--acceleration", "-1"],
+            ["--report", str(tmp_path / "no" / "r.json")], ["--rerun", str(tmp_path)]]
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         bads.append(["--gui"])  # headless: a clear error, not PyBullet killing the process
     for bad in bads:
