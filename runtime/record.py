@@ -89,6 +89,10 @@ class Recorder:
         import sys
         import time
 
+        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            sys.stderr.write("lmobj run: warning: no display for a live viewer (DISPLAY is not set); the run "
+                             "goes on — record it with --rerun FILE and open it with `rerun FILE`\n")
+            return None
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
@@ -107,8 +111,12 @@ class Recorder:
                                  f"{': ' + why[-1] if why else ''}; the run goes on\n")
                 return None
             with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", port)) == 0:
+                listening = s.connect_ex(("127.0.0.1", port)) == 0
+            if listening:
+                time.sleep(0.5)  # a viewer that cannot open its window exits just after binding
+                if self.viewer.poll() is None:
                     return f"rerun+http://127.0.0.1:{port}/proxy"
+                continue
             time.sleep(0.1)
         sys.stderr.write(f"lmobj run: warning: the Rerun viewer did not listen on port {port} in time; "
                          "the run goes on without it\n")
