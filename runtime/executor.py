@@ -455,8 +455,14 @@ class Executor:
         self.primitives.effort(self, n)
 
     def x_BreakContact(self, n: ir.BreakContact) -> None:
+        """SUPPRIMER-C: move away along the direction; the contacts to keep are then made again (§4.3.1)."""
+        from lmobj.compiler.lower import EPS
+
         d = self.tool_cmd.R @ np.asarray(n.direction, float) * n.distance
         self.fine_path(Pose(self.tool_cmd.R, self.tool_cmd.t + d), step_mm=0.1)
+        for m in n.maintained:
+            self.primitives.remake(self, m.direction, m.sensor, m.threshold, EPS, n.distance + 2.0,
+                                   f"{n.instr}, keeping {m.text}")
 
     def x_Correct(self, n: ir.Correct) -> None:
         direction = np.asarray(self.value(n.direction), float)
