@@ -258,3 +258,13 @@ def test_cylinders_compound_solids_and_solids_without_components(tmp_path):
         assert dist < 1.0 and tilt < 0.5, (name, dist, tilt)
     dist, _ = error(pose(report.true_final["pince"]), Pose.from_quaternion([0, 1, 0, 0], [500, 0, 150]))
     assert dist < 1.0
+
+
+def test_supprimer_c_keeps_its_maintained_contacts(tmp_path):
+    """Leaving the wall (Fx back to about 0) while the floor contact is made again (Fz past −15 N)."""
+    report = run(HERE / "supprimer.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    line = next(r.line for r in report.instructions if r.node == "BreakContact")
+    last = [row for row in report.trace if row[1] == line][-1]  # the reading at the end of SUPPRIMER-C
+    fx, fz = last[2], last[4]
+    assert abs(fx) < 3.0 and fz < -15.0, (fx, fz)
