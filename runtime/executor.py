@@ -379,6 +379,7 @@ class Executor:
 
     # -- nodes ---------------------------------------------------------------------------------------
     def _resolve(self, refs) -> Pose:
+        """The tool's target for a situation solved on the run-time model."""
         from lmobj.compiler.solve import solve
 
         sol = solve(self.rels(refs))
@@ -388,13 +389,16 @@ class Executor:
         return concat(self.model.tool, sol.motion.pose())
 
     def x_MoveFrame(self, n: ir.MoveFrame) -> None:
-        if n.relations and self._corrected(n.relations):
+        resolved = bool(n.relations) and self._corrected(n.relations)
+        if resolved:
             target = self._resolve(n.relations)
         elif n.target is not None:
             target = n.target
         else:  # LM's rep * t: the repère déplaçable moves by ``relative`` expressed in itself
             F = concat(n.frame_in_tool, self.tool_cmd)
             target = concat(n.frame_in_tool.inverse(), concat(n.relative, F))
+        if self.recorder is not None and (resolved or n.model_after is None):  # not the compiler's target
+            self.recorder.target(self, target)
         self._go(n, list(n.via) + [target], n.mode, n.speed, n.guards)
 
     def _go(self, n, targets, mode, speed, guards) -> None:
@@ -427,7 +431,10 @@ class Executor:
         self.transfer(None, "LIBRE", n.speed, q_goal=self.arm.from_program(n.values))
 
     def x_RuntimeSolve(self, n: ir.RuntimeSolve) -> None:
-        self._go(n, [self._resolve(n.relations)], n.mode, n.speed, n.guards)
+        target = self._resolve(n.relations)
+        if self.recorder is not None:
+            self.recorder.target(self, target)
+        self._go(n, [target], n.mode, n.speed, n.guards)
 
     def x_Gripper(self, n: ir.Gripper) -> None:
         self.sim.fingers(n.action == "FERMER")

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from lmobj.compiler import ir
+from lmobj.compiler.geometry import concat
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 GHOST = [120, 200, 255, 90]
@@ -297,6 +298,15 @@ class Recorder:
                     self._pose("world/ghost/tool", pose)
                 elif name in self.movable:
                     self._pose(f"world/ghost/{_part(name)}", pose)
+
+    def target(self, ex, tool2world) -> None:
+        """A target computed at run time (a RuntimeSolve, a re-solved situation): the ghost of the tool
+        there, and of what it carries (with the model's grasp)."""
+        self._pose("world/ghost/tool", tool2world)
+        for key, obj2tool in ex.model.attached.items():
+            name = ex.model.names[key]
+            if obj2tool is not None and name in self.movable:
+                self._pose(f"world/ghost/{_part(name)}", concat(obj2tool, tool2world))
 
     def end(self, ex, record, node: ir.Node, failure: str | None = None) -> None:
         self._flush_steps()

@@ -31,11 +31,13 @@ def runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("rrd")
     ok = record(EX / "annexe-a" / "simplifie.lmo", d / "ok.rrd", uncertainty=(1.0, 1.0), seed=3)
     failed = record(EX / "annexe-a" / "simplifie.lmo", d / "failed.rrd", displace=(("coin", (0, 0, -20)),))
-    assert ok.status == "ok" and failed.status == "failed"
-    with rr.server.Server(host="127.0.0.1", datasets={"ok": [str(d / "ok.rrd")],
-                                                      "failed": [str(d / "failed.rrd")]}) as server:
+    peg = record(EX / "goujon" / "goujon.lmo", d / "peg.rrd", uncertainty=(1.0, 1.0), seed=0)
+    assert ok.status == "ok" and failed.status == "failed" and peg.status == "ok"
+    with rr.server.Server(host="127.0.0.1", datasets={"ok": [str(d / "ok.rrd")], "failed": [str(d / "failed.rrd")],
+                                                      "peg": [str(d / "peg.rrd")]}) as server:
         client = server.client()
-        yield {"ok": (ok, client.get_dataset("ok")), "failed": (failed, client.get_dataset("failed"))}
+        yield {name: (report, client.get_dataset(name))
+               for name, report in (("ok", ok), ("failed", failed), ("peg", peg))}
 
 
 def table(dataset, contents, index="sim_time"):
@@ -144,3 +146,14 @@ def test_spawn_without_a_display_warns_and_runs_on(tmp_path):
                        capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr
     assert "warning:" in p.stderr and "the run goes on" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_every_frame_move_has_its_target_as_a_ghost(runs):
+    """Also the goujon retries, whose targets are solved again on the corrected model at run time."""
+    report, ds = runs["peg"]
+    df = table(ds, ["/world/ghost/tool"], "instruction")
+    ghosts = {int(i) for i, t in zip(df["instruction"], df["/world/ghost/tool:Transform3D:translation"])
+              if t is not None and len(t)}
+    moves = {k for k, r in enumerate(report.instructions, start=1) if r.node in ("MoveFrame", "RuntimeSolve")}
+    assert any(r.instr == "CORRIGER" for r in report.instructions)
+    assert moves <= ghosts, sorted(moves - ghosts)
