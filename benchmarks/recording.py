@@ -33,7 +33,7 @@ def main() -> None:
 
     def once(recording: bool) -> float:
         t0 = time.perf_counter()
-        recorder = Recorder(r.ir, r.world, path=out) if recording else None
+        recorder = Recorder(r.ir.name, r.world, path=out) if recording else None
         execute(r.ir, r.world, Options(), model_dir=out.parent, recorder=recorder)
         return time.perf_counter() - t0
 

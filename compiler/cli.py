@@ -88,7 +88,9 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
                        args.diagnostics_format, args.quiet)
     if args.file.suffix.lower() == ".lmw":
         parser.error("a world file is checked (--check), not compiled")
-    result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src)
+    out_dir = args.output.parent if args.output is not None else Path.cwd()  # what the output names is
+    result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src,  # relative
+                             out_dir=out_dir)                                                          # to it
     code = _report([(args.file, result)], args.diagnostics_format, quiet=True)
     if code != EXIT_OK or result.output is None:
         return code if code != EXIT_OK else EXIT_INPUT

@@ -94,6 +94,8 @@ CODES: dict[str, str] = {
     "E901": "the LM target cannot express a run-time solve",
     "E903": "contact parameters need a pose known before the program runs",
     "E904": "a constant value is needed",
+    "E905": "a target depends on several corrected solids",
+    "E906": "the LM target cannot express this motion",
     # -- warnings ---------------------------------------------------------------------------------
     "W001": "vector normalised",
     "W002": "value of VRF-SITUATION unused",
@@ -101,6 +103,17 @@ CODES: dict[str, str] = {
     "W004": "model restored from a file not written by this program",
     "W005": "mesh file not found",
     "W006": "contact parameters from the last known pose",
+    # -- LM programs (`lmobj run prog.lm`) ---------------------------------------------------------
+    "L001": "LM syntax error",
+    "L002": "LM comment never closed",
+    "L101": "LM name not declared",
+    "L102": "LM name declared twice",
+    "L103": "LM name cannot be assigned",
+    "L201": "LM type mismatch",
+    "L202": "unknown LM function",
+    "L203": "wrong number of arguments to an LM function",
+    "L301": "no world for the LM program",
+    "L302": "LM OBJET names no solid of the world",
     # -- compiler bugs ----------------------------------------------------------------------------
     "E999": "internal compiler error",
 }

@@ -9,6 +9,7 @@ targets rely on; :func:`format_ir` is the stable text form (``lmobjc --target ir
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Iterator, Union
 
@@ -19,6 +20,7 @@ from .source import Span
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 AXES = "xyz"
+SPEED_FINE = 0.05  # the speed of contact, correction and retreat moves: minimal (thesis §2.3.3)
 
 
 # -- expressions (run-time values) -----------------------------------------------------------------
@@ -168,6 +170,10 @@ class Node:
     def line(self) -> int | None:
         return self.span.file.line_col(self.span.start)[0] if self.span is not None else None
 
+    @property
+    def column(self) -> int | None:
+        return self.span.file.line_col(self.span.start)[1] if self.span is not None else None
+
 
 @dataclass(frozen=True, eq=False)
 class Motion(Node):
@@ -203,8 +209,9 @@ class MoveFrame(Motion):
     guards: tuple = ()
     target_frame: str | None = None  # frame on frame (§3.2): the frame ``frame`` goes onto
     target_frame_pose: Pose | None = None  # that frame's pose (world)
-    relations: tuple = ()  # RelRefs of the situation an absolute target after control flow solves: the
-    # simulator solves them again when CORRIGER has corrected the model of their fixed side
+    relations: tuple = ()  # RelRefs of the situation an absolute target after control flow solved
+    anchor: str | None = None  # a solid that CORRIGER may correct: the target follows its model
+    anchor_pose: Pose | None = None  # the anchor's pose the target was computed with (world)
 
 
 @dataclass(frozen=True, eq=False)
@@ -284,19 +291,26 @@ class BreakContact(Motion):
     direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     distance: float = 0.0
     maintained: tuple = ()
+    eps: float = 3.0  # N: margin on the thresholds of the contacts made again
 
 
 @dataclass(frozen=True, eq=False)
 class Correct(Motion):
     """CORRIGER: a small move along ``direction`` (tool frame) by ``amplitude`` (mm), or a rotation
-    about the axis (``point`` in the tool frame, ``direction``) by ``amplitude`` degrees."""
+    about the axis (``point`` in the tool frame, ``direction``) by ``amplitude`` degrees, at fine speed.
+    In order: the direction and the amplitude are evaluated; a zero direction or amplitude is no move;
+    a contact pressing harder than ``back_off_above`` N is first left by ``back_off_mm`` along the force
+    it exerts (§4.3.1: break a contact lightly before moving); the mover moves; the model of each solid
+    of ``corrects`` moves with the mover's measured motion (the sensor found it there, §2.1)."""
 
     direction: Expr = None
     amplitude: Expr = None
     rotation: bool = False
     point: Expr | None = None
-    relations: tuple = ()  # RelRefs of the corrected situation: at run time the model of their fixed
-    # side moves with the correction (the sensor found it there, §2.1)
+    relations: tuple = ()  # RelRefs of the corrected situation
+    corrects: tuple = ()  # names of the solids whose model the correction moves: its fixed side's
+    back_off_above: float = 2.0
+    back_off_mm: float = 0.4
 
 
 @dataclass(frozen=True, eq=False)
@@ -363,6 +377,25 @@ class Program:
     tool_frame: str
     uncertainty: tuple
     variables: tuple = ()  # (key, "number" | "boolean" | "vector")
+    world_file: str | None = None  # the world file's absolute path (``world`` is relative to the program)
+    source: object = None  # the program's SourceFile (the IR JSON carries its text, for locations)
+
+
+def world_reference(program: Program, out_dir) -> str | None:
+    """The world file as an output names it: relative to ``out_dir`` (the output's folder), or as the
+    program names it (relative to the program) without one."""
+    if program.world_file is None or out_dir is None:
+        return program.world
+    return os.path.relpath(program.world_file, os.path.abspath(out_dir)).replace(os.sep, "/")
+
+
+def source_reference(program: Program, out_dir) -> str | None:
+    """The program's file as an output names it: relative to ``out_dir``, or its bare name."""
+    if program.source is None:
+        return None
+    if out_dir is None:
+        return os.path.basename(program.source.name)
+    return os.path.relpath(os.path.abspath(program.source.name), os.path.abspath(out_dir)).replace(os.sep, "/")
 
 
 def walk(nodes) -> Iterator[Node]:
@@ -393,6 +426,8 @@ def verify(program: Program) -> None:
         if isinstance(n, MoveFrame):
             if (n.relative is None) == (n.target is None):
                 raise IRError(f"{where}: a MoveFrame has a relative transform or a target, not both")
+            if n.anchor is not None and (n.target is None or n.anchor_pose is None or n.anchor not in names):
+                raise IRError(f"{where}: an anchored MoveFrame needs a target, the anchor's pose and a known solid")
             if not 0.001 <= n.speed <= 1.0:
                 raise IRError(f"{where}: speed {n.speed} outside [0.001, 1]")
             if n.mode not in ("LIBRE", "CARTESIEN"):
@@ -406,6 +441,8 @@ def verify(program: Program) -> None:
                 raise IRError(f"{where}: direction not unit")
             if n.kind == "line-plane" and n.irot not in range(1, 7):
                 raise IRError(f"{where}: irot {n.irot}")
+        if isinstance(n, Correct) and any(c not in names for c in n.corrects):
+            raise IRError(f"{where}: CORRIGER corrects an unknown solid {n.corrects}")
         if isinstance(n, Gripper) and n.action not in ("OUVRIR", "FERMER"):
             raise IRError(f"{where}: gripper {n.action}")
         if isinstance(n, (Bind, Unbind)):
@@ -473,7 +510,8 @@ def _node(n: Node, indent: int) -> list[str]:
         extra = f" frame {n.frame} at {_vec(n.frame_in_tool.t)}" if n.frame != "robot" else ""
         via = f" via {len(n.via)}" if n.via else ""
         guards = " guards " + ",".join(f"{SENSORS[g.sensor]}>{_num(g.threshold)}" for g in n.guards) if n.guards else ""
-        return [f"{head} {what}{extra} {n.mode.lower()} speed {_num(n.speed)}{via}{guards}{line}{_solved(n)}"]
+        anchor = f" following {n.anchor}" if n.anchor is not None else ""
+        return [f"{head} {what}{extra}{anchor} {n.mode.lower()} speed {_num(n.speed)}{via}{guards}{line}{_solved(n)}"]
     if isinstance(n, MoveJoints):
         return [f"{head} {_vec(n.values)} speed {_num(n.speed)}{line}{_solved(n)}"]
     if isinstance(n, Gripper):
@@ -499,7 +537,9 @@ def _node(n: Node, indent: int) -> list[str]:
     if isinstance(n, Correct):
         kind = "rotation" if n.rotation else "translation"
         at = f" at {format_expr(n.point)}" if n.point is not None else ""
-        return [f"{head} {kind} {format_expr(n.direction)}{at} by {format_expr(n.amplitude)}{line}{_solved(n)}"]
+        corrects = f" corrects {','.join(n.corrects)}" if n.corrects else ""
+        return [f"{head} {kind} {format_expr(n.direction)}{at} by {format_expr(n.amplitude)}{corrects}{line}"
+                f"{_solved(n)}"]
     if isinstance(n, RuntimeSolve):
         return [f"{head} " + " ".join(r.text for r in n.relations) + f"{line}"]
     if isinstance(n, (Save, Restore)):

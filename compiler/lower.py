@@ -36,7 +36,9 @@ FORCE = 15.0  # N: contact threshold (the thesis's values, §4.3.1 examples)
 EPS = 3.0  # N: margin on the threshold
 MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm off the rotation centre
 SPEED_TRANSFER, SPEED_APPROACH = 1.0, 0.2
-MAX_ITERATIONS = 100  # a TANTQUE stops with a failure after this many iterations (SPEC §3.3)
+MAX_ITERATIONS = 100  # a TANTQUE stops with a failure after this many iterations
+BACK_OFF_ABOVE, BACK_OFF_MM = 2.0, 0.4  # CORRIGER first leaves a contact pressing harder than 2 N by 0.4 mm
+SNAP_MAX_DEG = 10.0  # a SUIVANT translation this close to a tool axis may be sought along the axis
 _ANGLE_EPS = 1e-12
 
 
@@ -88,14 +90,16 @@ class _Lowerer:
         final = tuple((name, self.model.pose(key)) for key, name in self._solid_names())
         program = self.typed.program
         name = program.source.name.rsplit("/", 1)[-1].rsplit(".", 1)[0] if program.source else "program"
-        world = None
+        world = world_file = None
         if self.world.source is not None:  # relative to the program, so that the output does not depend
             import os                      # on where the compiler runs
             here = os.path.dirname(os.path.abspath(program.source.name)) if program.source else "."
-            world = os.path.relpath(os.path.abspath(self.world.source.name), here).replace(os.sep, "/")
+            world_file = os.path.abspath(self.world.source.name)
+            world = os.path.relpath(world_file, here).replace(os.sep, "/")
         variables = tuple(sorted((k, t.value) for k, t in self.typed.variables.items()))
         return ir.Program(name, world, tuple(body), self.start, (), final, tuple(self.model.history),
-                          self.tool_name, self.robot.tool_frame.name, (self.inc_mm, self.inc_deg), variables)
+                          self.tool_name, self.robot.tool_frame.name, (self.inc_mm, self.inc_deg), variables,
+                          world_file, program.source)
 
     def _solid_names(self):
         yield self.tool_key, self.tool_name
@@ -229,17 +233,35 @@ class _Lowerer:
         if len(rels) == 1 and rels[0].type == "frame-frame":  # §3.2: DEPLACER repère-1 A repère-2
             frames = self._frame_pair(sit)
             frame_in_tool = concat(frames[0][1], self.model.tool.inverse())
+            anchor = self._anchor(sit)
             self.model.move(sol.motion.pose())
             return [ir.MoveFrame(frame=frames[0][0], frame_in_tool=frame_in_tool, target=target, mode=mode,
                                  speed=speed, via=via_poses, guards=guards, target_frame=frames[1][0],
                                  target_frame_pose=frames[1][1], mover=self._mover_names(),
-                                 solved=self._solved(sol), model_after=self._model_after(), **kw)]
+                                 solved=self._solved(sol), model_after=self._model_after(), **anchor, **kw)]
         if via_poses:  # LM's DEPLACER r A r2 VIA …: an absolute target
+            anchor = self._anchor(sit)
             self.model.move(sol.motion.pose())
             return [ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, via=via_poses, guards=guards,
-                                 mover=self._mover_names(), solved=self._solved(sol),
-                                 model_after=self._model_after(), **kw)]
+                                 relations=self._relrefs(sit), mover=self._mover_names(), solved=self._solved(sol),
+                                 model_after=self._model_after(), **anchor, **kw)]
         return [self._frame_move(sol.motion, kw, solved=self._solved(sol), speed=speed, mode=mode, guards=guards)]
+
+    def _anchor(self, sit) -> dict:
+        """An absolute target on a solid that a CORRIGER may have corrected follows that solid's model at
+        run time (the correction found it elsewhere): the MoveFrame fields that say so, or nothing."""
+        fixed = {self._owner(b) for _, _, b in self._sides(sit)} - {None}
+        corrected = sorted(fixed & self.model.corrected)
+        if not corrected:
+            return {}
+        if len(corrected) > 1:
+            names = ", ".join(self.model.names[k] for k in corrected)
+            self.diags.error("E905", f"this target depends on several solids that CORRIGER corrects ({names})",
+                             getattr(sit, "span", None),
+                             help="correct one solid only, or give the target relative to one solid")
+            return {}
+        pose = self.model.pose(corrected[0])
+        return {} if pose is None else {"anchor": self.model.names[corrected[0]], "anchor_pose": pose}
 
     def _frame_pair(self, sit) -> tuple:
         """((mover frame name, its pose), (fixed frame name, its pose)) of a frame-on-frame situation."""
@@ -261,12 +283,13 @@ class _Lowerer:
                 if sol.ok and sol.dof_left == 0:  # the situation fixes the pose: an absolute target
                     target = concat(self.hint, sol.motion.pose())
                     guards = self._guards(garde_sit, target) if garde_sit is not None else ()
+                    anchor = self._anchor(sit)
                     self.model.place_tool(target)
                     solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle)
                                                                for r in sol.residuals), 0, tuple(sol.warnings))
                     return ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, guards=guards,
                                         relations=self._relrefs(sit), mover=self._mover_names(), solved=solved,
-                                        model_after=self._model_after(), **kw)
+                                        model_after=self._model_after(), **anchor, **kw)
         guards = self._guards(garde_sit, self.hint) if garde_sit is not None else ()
         self.model.forget_mover()
         return ir.RuntimeSolve(relations=self._relrefs(sit), mode=mode, speed=speed, guards=guards,
@@ -449,7 +472,7 @@ class _Lowerer:
         # TR1's orientation; with MAINTENIR (or an unknown pose) there is no approach, the primitive
         # starts where the tool is
         direct = bool(maintained) or not known
-        seek, rotation = self._seek(ins, rel, tool0 if direct else tool1)
+        seek, rotation = self._seek(ins, rel, tool0 if direct else tool1, tool0, direct)
         if not direct:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
             tr2 = Pose.from_translation(-2.0 * self.inc_mm * (tool1.R @ seek))
             approach = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
@@ -468,13 +491,16 @@ class _Lowerer:
             out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * self.inc_mm, **kw))
         return out
 
-    def _seek(self, ins, rel: Rel, tool1: Pose) -> tuple[np.ndarray, tuple | None]:
+    def _seek(self, ins, rel: Rel, tool1: Pose, tool0: Pose, direct: bool) -> tuple[np.ndarray, tuple | None]:
         """The direction (tool frame) the contact is sought along, and an imposed rotation (axis, point),
-        seen from the pose ``tool1`` the contact is solved at."""
+        seen from the pose ``tool1`` the contact is solved at (``tool0``: the pose ``rel`` was computed
+        at; ``direct``: the primitive starts there, with no approach move)."""
         if ins.suivant is not None:
             d = ins.suivant.direction
             if not ast.is_rotation(d):
-                return normalize(self._in_tool(d.vector, tool1)), None
+                v = normalize(self._in_tool(d.vector, tool1))
+                travel = self._travel(rel, tool0, tool1, v) if direct else 2.0 * self.inc_mm
+                return self._snapped(v, travel), None
             if isinstance(d, ast.DirAxis):
                 point, vector = d.point, d.vector
             elif isinstance(d.axis, ast.MakeAxe):
@@ -484,6 +510,31 @@ class _Lowerer:
             axis = normalize(self._in_tool(vector, tool1))
             return self._principal_seek(rel, tool1), (axis, self._in_tool(point, tool1, point=True))
         return self._principal_seek(rel, tool1), None
+
+    def _snapped(self, v: np.ndarray, travel: float) -> np.ndarray:
+        """A SUIVANT direction near a tool axis is sought along that axis, by the thesis's own contact
+        functions (§4.3.1 take an axis), when that stays within the world's INCERTITUDE: the angle is
+        within its angle, or (up to ``SNAP_MAX_DEG``) the contact is met within its distance of where
+        the direction leads, ``travel`` mm away."""
+        k = int(np.argmax(np.abs(v)))
+        angle = math.acos(min(1.0, abs(float(v[k]))))
+        if angle < _ANGLE_EPS:
+            return v
+        near = angle <= math.radians(self.inc_deg) + 1e-12 or \
+            (angle <= math.radians(SNAP_MAX_DEG) and travel * math.sin(angle) <= self.inc_mm + 1e-12)
+        return np.sign(v[k]) * np.eye(3)[k] if near else v
+
+    def _travel(self, rel: Rel, tool0: Pose, start: Pose, seek: np.ndarray) -> float:
+        """How far the mover goes along ``seek`` (tool frame) from ``start`` to make the contact ``rel``
+        (computed with the tool at ``tool0``): the distance to the plane along that direction."""
+        a_start = rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
+        seek_world = start.R @ seek
+        if rel.type in ("plane-point", "plane-line"):
+            p_m, q_f, normal = rel.b.point, a_start.point, a_start.direction
+        else:
+            p_m, q_f, normal = a_start.point, rel.b.point, rel.b.direction
+        dn = float(np.dot(normal, seek_world))
+        return abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > 1e-9 else 0.0
 
     def _principal_seek(self, rel: Rel, tool: Pose) -> np.ndarray:
         k, s, _, _ = self._contact_frame(rel, tool)
@@ -518,14 +569,7 @@ class _Lowerer:
         a_start = rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
         k_axis = int(np.argmax(np.abs(seek)))
         threshold = FORCE if seek[k_axis] < 0 else -FORCE  # fcorf: > 0 moves against its axis
-        seek_world = start.R @ seek
-        if rel.type in ("plane-point", "plane-line"):
-            p_m, q_f, normal = rel.b.point, a_start.point, a_start.direction
-        else:
-            p_m, q_f, normal = a_start.point, rel.b.point, rel.b.direction
-        dn = float(np.dot(normal, seek_world))
-        dist = abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > 1e-9 else 0.0
-        dis_max = max(2.0 * dist, 2.0 * self.inc_mm)
+        dis_max = max(2.0 * self._travel(rel, tool0, start, seek), 2.0 * self.inc_mm)
         irot = None
         if kind == "line-plane":
             line = a_start.direction if rel.type == "line-plane" else rel.b.direction
@@ -624,7 +668,8 @@ class _Lowerer:
         if self.model.tool is not None:
             motion = Pose.from_translation(tool.R @ away * distance)
             self.model.move(motion)
-        return [ir.BreakContact(direction=away, distance=distance, maintained=maintained, mover=self._mover_names(),
+        return [ir.BreakContact(direction=away, distance=distance, maintained=maintained, eps=EPS,
+                                mover=self._mover_names(),
                                 solved=ir.Solved(motion, "retreat"),
                                 model_after=self._model_after() if motion is not None else None, **kw)]
 
@@ -682,12 +727,20 @@ class _Lowerer:
             R = axis_angle_to_matrix(tool.R @ normalize(v), math.radians(float(a)))
             centre = tool.apply(c)
             motion = Pose(R, centre - R @ centre)
+        sit = self._situation(ins.situation)
+        fixed = sorted({self._owner(b) for _, _, b in self._sides(sit)} - {None})
         if motion is None:
             self.model.forget_mover()
         else:
             self.model.move(motion)
+            for k in fixed:  # the fixed side was found where the mover's motion says (§2.1)
+                if self.model.poses.get(k) is not None:
+                    self.model.poses[k] = concat(self.model.poses[k], motion)
+        self.model.corrected = self.model.corrected | frozenset(fixed)
         return [ir.Correct(direction=direction, amplitude=amplitude, rotation=rotation, point=where,
-                           relations=self._relrefs(self._situation(ins.situation)), mover=self._mover_names(), solved=ir.Solved(motion, "correction"),
+                           relations=self._relrefs(sit), corrects=tuple(self.model.names[k] for k in fixed),
+                           back_off_above=BACK_OFF_ABOVE, back_off_mm=BACK_OFF_MM, mover=self._mover_names(),
+                           solved=ir.Solved(motion, "correction"),
                            model_after=self._model_after() if motion is not None else None, **kw)]
 
     def _runtime_or_tool(self, e: ast.Expr, tool: Pose | None, *, point: bool = False) -> ir.Expr:

@@ -47,10 +47,12 @@ class Model:
     history: list = field(default_factory=list)
     flushed: dict = field(default_factory=dict)  # key -> the pose at the last history entry of that solid
     saves: dict = field(default_factory=dict)  # file (or None) -> Model
+    corrected: frozenset = frozenset()  # solids a CORRIGER may have corrected on a path to here (their
+    # model at run time is where the sensor found them: targets on them follow it)
 
     def copy(self) -> Model:
         return Model(self.tool_key, self.names, dict(self.poses), self.tool, dict(self.attached), self.held,
-                     self.groups, list(self.history), dict(self.flushed), dict(self.saves))
+                     self.groups, list(self.history), dict(self.flushed), dict(self.saves), self.corrected)
 
     # -- where things are -----------------------------------------------------------------------------
     def pose(self, key: str | None) -> Pose | None:
@@ -146,9 +148,13 @@ class Model:
         """The model after paths ending in ``self`` and ``other``: what differs becomes unknown. Solids
         moving with the tool are compared by their pose relative to it (a grasp is rigid)."""
         out = self.copy()
+        corrected = self.corrected | other.corrected
         for k in set(self.poses) | set(other.poses):
             if not same_pose(self.poses.get(k), other.poses.get(k)):
-                out.poses[k] = None
+                # a solid CORRIGER corrects is known up to its run-time correction: the pose of one path
+                # stands for it (its contact parameters), and targets on it follow its run-time model
+                keep = k in corrected and self.poses.get(k) is not None and other.poses.get(k) is not None
+                out.poses[k] = self.poses[k] if keep else None
         for k in set(self.attached) | set(other.attached):
             if not same_pose(self.attached.get(k), other.attached.get(k)):
                 out.attached[k] = None
@@ -157,10 +163,11 @@ class Model:
         if self.held != other.held:  # the checker rejects programs where this matters
             out.held = self.held or other.held
         out.groups = self.groups | other.groups
+        out.corrected = self.corrected | other.corrected
         return out
 
     def same(self, other: Model) -> bool:
-        return same_pose(self.tool, other.tool) and self.held == other.held and \
+        return same_pose(self.tool, other.tool) and self.held == other.held and self.corrected == other.corrected and \
             set(self.poses) == set(other.poses) and set(self.attached) == set(other.attached) and \
             all(same_pose(self.poses[k], other.poses[k]) for k in self.poses) and \
             all(same_pose(self.attached[k], other.attached[k]) for k in self.attached)

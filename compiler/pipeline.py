@@ -158,9 +158,10 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
 
 
 def compile_program(path: Path, *, target: str | None = "lm", world: Path | None = None, emit_src: bool = False,
-                    source: SourceFile | None = None) -> Result:
+                    source: SourceFile | None = None, out_dir: Path | None = None) -> Result:
     """Check a program, lower it to the IR and emit ``target`` (``Result.output``); with ``target=None``,
-    stop after lowering (``Result.ir``)."""
+    stop after lowering (``Result.ir``). ``out_dir`` is where the output goes: the files it names (the
+    world) are named relative to it (default: relative to the program)."""
     import io
 
     from lmobj.targets import target as load_target
@@ -181,7 +182,7 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
         if not diags.has_errors and target is not None:
             stage = f"emitting {target}"
             out = io.StringIO()
-            diags.extend(load_target(target).emit(result.ir, out, emit_src=emit_src))
+            diags.extend(load_target(target).emit(result.ir, out, emit_src=emit_src, out_dir=out_dir))
             if not diags.has_errors:
                 result.output = out.getvalue()
     except RecursionError:

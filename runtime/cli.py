@@ -1,6 +1,8 @@
-"""``lmobj run FILE.lmo``: compile, execute in PyBullet, report (SPEC §6.3).
+"""``lmobj run FILE``: execute a program in PyBullet and report (docs/runtime.md). ``FILE`` is an LM-OBJ
+program (``.lmo``, compiled now), the IR a compiler wrote (``.json``) or an LM program (``.lm``): see
+:mod:`.load`.
 
-Exit status: 0 the program ran to its end; 1 errors in the input; 2 usage errors; 3 a primitive failed
+Exit status: 0 the program ran to its end; 1 errors in the input; 2 usage errors; 3 the program stopped
 (the instruction's ``file:line:col`` and what failed on standard error; the report still written).
 With ``--trials N`` the program runs with seeds 0…N−1 (``--jobs`` processes) and a table of outcomes
 is printed; the exit status is 3 when any trial failed.
@@ -61,7 +63,8 @@ def _displacement(text: str):
 
 
 def add_arguments(p) -> None:
-    p.add_argument("file", type=Path, help="the program, FILE.lmo")
+    p.add_argument("file", type=Path, help="the program: FILE.lmo (compiled now), FILE.json (lmobjc --target ir) "
+                                          "or FILE.lm (an LM program)")
     p.add_argument("--world", type=Path, metavar="W.lmw", help="the world file (as for lmobjc)")
     p.add_argument("--gui", action="store_true", help="open a PyBullet window (default: headless)")
     p.add_argument("--report", type=Path, metavar="RUN.json", help="write the run report (JSON), even on failure")
@@ -71,7 +74,8 @@ def add_arguments(p) -> None:
                         "their support's plane and ANG_DEG about the vertical (default 0,0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the displacement and the sensor noise")
     p.add_argument("--noise", type=_non_negative, default=0.0, metavar="N",
-                   help="standard deviation of the sensor noise, N (N·cm for the moments); default 0")
+                   help="standard deviation of the sensor noise: N on the forces, N/10 N·m on the moments "
+                        "(default 0)")
     p.add_argument("--displace", type=_displacement, action="append", default=[], metavar="SOLID=DX,DY,DZ",
                    help="move a solid's true pose by (DX, DY, DZ) mm from the model (repeatable): what if the "
                         "fixture is elsewhere")
@@ -88,24 +92,29 @@ def add_arguments(p) -> None:
     p.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
 
 
-def _compile(args):
+def _load(args):
+    """The program to run, loaded (compiled, read back or checked), or None and the exit status."""
     from lmobj.compiler.diagnostics import render_human, render_json
-    from lmobj.compiler.pipeline import compile_program
 
-    result = compile_program(args.file, target=None, world=args.world)
-    if result.diagnostics:
+    from .load import load
+
+    loaded = load(args.file, args.world)
+    if loaded.diagnostics:
         if args.diagnostics_format == "json":
-            sys.stdout.write(render_json(result.diagnostics))
+            sys.stdout.write(render_json(loaded.diagnostics))
         else:
-            sys.stderr.write(render_human(result.diagnostics))
-    if not result.ok or result.ir is None:
-        return None, (4 if result.internal_error else EXIT_INPUT)
-    return result, EXIT_OK
+            sys.stderr.write(render_human(loaded.diagnostics))
+    if loaded.error is not None:
+        sys.stderr.write(f"lmobj run: error: {loaded.error}\n")
+        return None, EXIT_INPUT
+    if not loaded.ok:
+        return None, (EXIT_INTERNAL if loaded.internal_error else EXIT_INPUT)
+    return loaded, EXIT_OK
 
 
-def _one(args, result, seed: int):
+def _one(args, loaded, seed: int):
     from .executor import Options, format_history
-    from .run import execute
+    from .run import execute_loaded
 
     options = Options(uncertainty=args.uncertainty, seed=seed, noise=args.noise, gui=args.gui,
                       displace=tuple(args.displace))
@@ -116,8 +125,8 @@ def _one(args, result, seed: int):
     if args.rerun is not None or args.spawn:  # rerun is imported only when a recording is asked for
         from .record import Recorder
 
-        recorder = Recorder(result.ir, result.world, path=args.rerun, spawn=args.spawn)
-    report = execute(result.ir, result.world, options, model_dir=model_dir, recorder=recorder)
+        recorder = Recorder(loaded.name, loaded.world, path=args.rerun, spawn=args.spawn)
+    report = execute_loaded(loaded, options, model_dir=model_dir, recorder=recorder)
     if args.report is not None:
         from lmobj.compiler.cli import write_atomically
 
@@ -132,7 +141,10 @@ def _one(args, result, seed: int):
 def _describe_failure(report) -> str:
     f = report.failure
     where = f"{f['file']}:{f['line']}:{f['column']}" if f.get("line") else str(f.get("file") or "")
-    return f"{where}: error: {f['instr']} failed: {f['message']}"
+    source = f" (source line {f['source_line']})" if f.get("source_line") is not None else ""
+    if f.get("instr") == "ECHEC":  # an LM program stopped itself: its message says what failed
+        return f"{where}: error: {f['message']}{source}"
+    return f"{where}: error: {f['instr']} failed{source}: {f['message']}"
 
 
 def _error(e: Exception) -> int:
@@ -154,8 +166,12 @@ def _error(e: Exception) -> int:
 
 def _check_paths(args) -> str | None:
     """What is wrong with the command's files, before anything runs (None: nothing)."""
+    from .load import kind_of
+
     if args.file.suffix.lower() == ".lmw":
-        return f"{args.file} is a world file: run a program (.lmo) with it (--world)"
+        return f"{args.file} is a world file: run a program (.lmo, .json or .lm) with it (--world)"
+    if kind_of(args.file) is None:
+        return f"{args.file}: lmobj run takes an LM-OBJ program (.lmo), an IR file (.json) or an LM program (.lm)"
     for option, path in (("--report", args.report), ("--history", args.history), ("--rerun", args.rerun),
                          ("--model-dir", args.model_dir)):
         if path is None:
@@ -178,11 +194,11 @@ def run_main(args) -> int:
             sys.stderr.write("lmobj run: error: --trials and --jobs must be at least 1\n")
             return EXIT_USAGE
         return _trials(args)
-    result, code = _compile(args)
-    if result is None:
+    loaded, code = _load(args)
+    if loaded is None:
         return code
     try:
-        report = _one(args, result, args.seed)
+        report = _one(args, loaded, args.seed)
     except Exception as e:  # noqa: BLE001 - options, files, or a bug: a message, never a traceback
         return _error(e)
     if report.status != "ok":
@@ -197,7 +213,7 @@ def run_main(args) -> int:
     return EXIT_OK
 
 
-_compiled: dict = {}  # per process: the program compiled once for all its trials
+_compiled: dict = {}  # per process: the program loaded once for all its trials
 
 
 def _trial(payload):
@@ -205,21 +221,21 @@ def _trial(payload):
     args, seed = payload
     key = (args.file, args.world)
     if key not in _compiled:
-        from lmobj.compiler.pipeline import compile_program
+        from .load import load
 
-        _compiled[key] = compile_program(args.file, target=None, world=args.world)
+        _compiled[key] = load(args.file, args.world)
     report = _one(args, _compiled[key], seed)
     failure = report.failure or {}
     return seed, report.status, failure.get("message"), failure.get("line")
 
 
 def _trials(args) -> int:
-    result, code = _compile(args)
-    if result is None:
+    loaded, code = _load(args)
+    if loaded is None:
         return code
     args.report = args.history = args.rerun = None  # one file per trial would overwrite itself
     args.spawn = False
-    _compiled[(args.file, args.world)] = result
+    _compiled[(args.file, args.world)] = loaded
     seeds = list(range(args.trials))
     rows = []
     try:

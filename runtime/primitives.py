@@ -1,10 +1,13 @@
 """The contact primitives of thesis §4.3.1 on the simulated wrist sensor.
 
-All vectors are in the tool frame (where the sensor reads); every step is a servo step of the executor
-(command, ``SETTLE`` physics steps, read). A contact is *made* when the watched reading passes the
-signed threshold plus the margin: ``S = seuil + eps`` for a positive threshold, ``seuil − eps`` for a
-negative one, and the reading has the threshold's sign with ``|F| ≥ |S|`` (§4.3.1 CORF; the sign test
-is ours: a reading of the other sign is not the contact sought).
+Both programs call them with a :class:`ContactSpec`: the IR executor from a ``Contact`` node, the LM
+interpreter from the arguments of ``fcorf``, ``drteplIJ``, ``contactK``, ``ctcptpl``, ``ctctdrpl``,
+``ctctplpl`` and the added ``fcorfv``, ``drteplv``, ``contactv``, ``fcorr`` (docs/lm.md). All vectors are in
+the tool frame (where the sensor reads); every step is a servo step of the controller (command,
+``SETTLE`` physics steps, read). A contact is *made* when the watched reading passes the signed threshold
+plus the margin: ``S = seuil + eps`` for a positive threshold, ``seuil − eps`` for a negative one, and
+the reading has the threshold's sign with ``|F| ≥ |S|`` (§4.3.1 CORF; the sign test is ours: a reading
+of the other sign is not the contact sought).
 
 - point-plane (``fcorf``): translate along ``direction`` by ``STEP_MM`` until the contact is made; fail
   beyond ``dis_max``.
@@ -19,15 +22,21 @@ is ours: a reading of the other sign is not the contact sought).
   contact is made, at most ``dis_max`` radians.
 - maintained contacts (compliant moves, §4.3.1): each is broken by ``BREAK_MM`` against its direction,
   the new contact is made, then each is made again along its direction.
+
+A primitive that cannot make its contact raises :class:`~.controller.ContactFailure` (through
+``ctl.contact_failure``): the IR stops there, the LM functions return 0 (``iret``).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from lmobj.compiler.geometry import Pose, axis_angle_to_matrix
+
+from .controller import passed
 
 STEP_MM = 0.1  # §4.3.1 CORF: depl := 0.1
 TURN_DEG = 1.0  # §4.3.1: "rotation autour de axe de 1 degré"
@@ -36,40 +45,70 @@ MAX_TURN_DEG = 12.0  # a line-plane or plane-plane correction beyond this is a f
 BREAK_MM = 0.4
 ROUNDS = 3  # passes over the two axes of a plane-plane contact
 BACK_OFF = 2.5  # re-making a contact first backs off while the reading exceeds this many thresholds
+ROTATION_STEP_DEG = 0.1  # an imposed rotation's steps
+
+# irot (§4.3.1 ctctdrpl): (translation axis, rotation axis)
+IROT = {1: (0, 1), 2: (0, 2), 3: (1, 0), 4: (1, 2), 5: (2, 0), 6: (2, 1)}
 
 
-def passed(value: float, threshold: float, eps: float = 0.0) -> bool:
-    s = threshold + eps if threshold > 0 else threshold - eps
-    return value * threshold > 0 and abs(value) >= abs(s)
+@dataclass(frozen=True, eq=False)
+class Kept:
+    """A contact kept during a compliant move (§4.3.1's tabcapt, tabseuil, tabvap)."""
+
+    sensor: int
+    threshold: float
+    direction: np.ndarray  # the direction the contact was made in (tool frame)
+    text: str = ""
 
 
-def _translate(ex, d_tool: np.ndarray, dist: float) -> None:
-    tool = ex.tool_cmd
-    ex.servo(Pose(tool.R, tool.t + tool.R @ (np.asarray(d_tool, float) * dist)))
+@dataclass(frozen=True, eq=False)
+class ContactSpec:
+    """What a contact function does: seek along ``direction`` watching ``sensor`` (signed ``threshold``,
+    margin ``eps``) for at most ``dis_max`` mm; then turn about each of ``turn_axes`` (tool axes 0 x,
+    1 y, 2 z) through ``rotation_frame`` until the moment about it is below ``moment_limit``. With
+    ``rotation`` (axis, point) the contact is sought by turning about that axis instead, at most
+    ``dis_max`` radians. ``kept``: the contacts to keep."""
+
+    direction: np.ndarray
+    sensor: int
+    threshold: float
+    eps: float
+    dis_max: float
+    turn_axes: tuple = ()
+    rotation_frame: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    moment_limit: float = 0.05
+    rotation: tuple | None = None
+    kept: tuple = ()
+    what: str = ""
 
 
-def seek(ex, direction, sensor: int, threshold: float, eps: float, dis_max: float, what: str) -> float:
+def _translate(ctl, d_tool: np.ndarray, dist: float) -> None:
+    tool = ctl.tool_cmd
+    ctl.servo(Pose(tool.R, tool.t + tool.R @ (np.asarray(d_tool, float) * dist)))
+
+
+def seek(ctl, direction, sensor: int, threshold: float, eps: float, dis_max: float, what: str) -> float:
     """fcorf: translate along ``direction`` until the contact is made; the distance travelled."""
     travelled = 0.0
-    w = ex.wrench
+    w = ctl.wrench
     while not passed(w[sensor], threshold, eps):
         if travelled >= dis_max - 1e-9:
-            raise ex.failure(f"no contact within dis-max {dis_max:.1f} mm along {_axis_text(direction)} of the tool "
-                             f"frame ({what}: {'FxFyFzMxMyMz'[2 * sensor:2 * sensor + 2]} read {w[sensor]:.1f}, "
-                             f"threshold {threshold:g} ± {eps:g})")
-        _translate(ex, direction, STEP_MM)
+            raise ctl.contact_failure(f"no contact within dis-max {dis_max:.1f} mm along {_axis_text(direction)} of the tool "
+                              f"frame ({what}: {'FxFyFzMxMyMz'[2 * sensor:2 * sensor + 2]} read {w[sensor]:.1f}, "
+                              f"threshold {threshold:g} ± {eps:g})")
+        _translate(ctl, direction, STEP_MM)
         travelled += STEP_MM
-        w = ex.wrench
+        w = ctl.wrench
     return travelled
 
 
-def remake(ex, direction, sensor: int, threshold: float, eps: float, dis_max: float, what: str) -> None:
+def remake(ctl, direction, sensor: int, threshold: float, eps: float, dis_max: float, what: str) -> None:
     """Re-make a contact: back off while pressing too hard, then seek it again."""
     backed = 0.0
-    while abs(ex.wrench[sensor]) > BACK_OFF * abs(threshold) and backed < dis_max:
-        _translate(ex, direction, -STEP_MM)
+    while abs(ctl.wrench[sensor]) > BACK_OFF * abs(threshold) and backed < dis_max:
+        _translate(ctl, direction, -STEP_MM)
         backed += STEP_MM
-    seek(ex, direction, sensor, threshold, eps, dis_max + backed, what)
+    seek(ctl, direction, sensor, threshold, eps, dis_max + backed, what)
 
 
 def _axis_text(d) -> str:
@@ -80,11 +119,11 @@ def _axis_text(d) -> str:
     return "(" + " ".join(f"{v:.3f}" for v in d) + ")"
 
 
-def _turn(ex, axis_tool: np.ndarray, point_tool: np.ndarray, degrees: float) -> None:
-    tool = ex.tool_cmd
+def _turn(ctl, axis_tool: np.ndarray, point_tool: np.ndarray, degrees: float) -> None:
+    tool = ctl.tool_cmd
     R = axis_angle_to_matrix(tool.R @ axis_tool, math.radians(degrees))
     c = tool.apply(point_tool)
-    ex.servo(Pose(R @ tool.R, R @ (tool.t - c) + c))
+    ctl.servo(Pose(R @ tool.R, R @ (tool.t - c) + c))
 
 
 def moment_about(w: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:
@@ -93,13 +132,12 @@ def moment_about(w: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:
     return float(np.dot(m, axis))
 
 
-def cancel_moment(ex, n, axis: np.ndarray, point: np.ndarray, what: str) -> float:
+def cancel_moment(ctl, spec: ContactSpec, axis: np.ndarray, point: np.ndarray) -> float:
     """Turn about ``axis`` through ``point`` until the moment about it vanishes; the total turn (deg)."""
     step, total, last = TURN_DEG, 0.0, None
-    limit = n.moment_limit
     while True:
-        m = moment_about(ex.wrench, axis, point)
-        if abs(m) <= limit:
+        m = moment_about(ctl.wrench, axis, point)
+        if abs(m) <= spec.moment_limit:
             return total
         sign = 1.0 if m > 0 else -1.0
         if last is not None and sign != last:
@@ -107,79 +145,85 @@ def cancel_moment(ex, n, axis: np.ndarray, point: np.ndarray, what: str) -> floa
         if step < MIN_TURN_DEG:
             return total
         last = sign
-        _turn(ex, axis, point, sign * step)
+        _turn(ctl, axis, point, sign * step)
         total += sign * step
         if abs(total) > MAX_TURN_DEG:
-            raise ex.failure(f"the moment about {_axis_text(axis)} ({m:.3f} N·m) did not vanish within "
-                             f"{MAX_TURN_DEG:g}° ({what})")
-        remake(ex, n.direction, n.sensor, n.threshold, n.eps, n.dis_max + 2.0, what)
+            raise ctl.contact_failure(f"the moment about {_axis_text(axis)} ({m:.3f} N·m) did not vanish within "
+                              f"{MAX_TURN_DEG:g}° ({spec.what})")
+        remake(ctl, spec.direction, spec.sensor, spec.threshold, spec.eps, spec.dis_max + 2.0, spec.what)
 
 
-def contact(ex, n) -> None:
-    what = n.instr
-    for m in n.maintained:  # §4.3.1 compliant moves: break what is kept, lightly
-        _translate(ex, m.direction, -BREAK_MM)
-    if n.rotation is not None:
-        _imposed_rotation(ex, n)
+def contact(ctl, spec: ContactSpec) -> dict:
+    """Run one contact function; what it measured (travel, turns, the last reading)."""
+    what = spec.what
+    detail: dict = {}
+    for m in spec.kept:  # §4.3.1 compliant moves: break what is kept, lightly
+        _translate(ctl, m.direction, -BREAK_MM)
+    if spec.rotation is not None:
+        detail["turned_deg"] = _imposed_rotation(ctl, spec)
     else:
-        travelled = seek(ex, n.direction, n.sensor, n.threshold, n.eps, n.dis_max, what)
-        ex.record.detail["travelled_mm"] = round(travelled, 3)
-        point = np.asarray(n.rotation_frame, float)
-        axes = []
-        if n.kind == "line-plane":
-            axes = [_IROT[n.irot][1]]
-        elif n.kind == "plane-plane":
-            k = n.axis if n.axis is not None else int(np.argmax(np.abs(n.direction)))
-            axes = [i for i in range(3) if i != k]
+        travelled = seek(ctl, spec.direction, spec.sensor, spec.threshold, spec.eps, spec.dis_max, what)
+        detail["travelled_mm"] = round(travelled, 3)
+        point = np.asarray(spec.rotation_frame, float)
+        axes = list(spec.turn_axes)
         turns = [0.0] * len(axes)
-        for _ in range(ROUNDS):  # turning about one axis changes the moment about the other: repeat
+        for r in range(ROUNDS):  # turning about one axis changes the moment about the other: repeat
             turned = False
             for i, a in enumerate(axes):
-                if i > 0 or _:  # §4.3.1: break the contact and make it again between the two axes
-                    _translate(ex, n.direction, -BREAK_MM)
-                    remake(ex, n.direction, n.sensor, n.threshold, n.eps, n.dis_max + 2.0, what)
-                t = cancel_moment(ex, n, np.eye(3)[a], point, what)
+                if i > 0 or r:  # §4.3.1: break the contact and make it again between the two axes
+                    _translate(ctl, spec.direction, -BREAK_MM)
+                    remake(ctl, spec.direction, spec.sensor, spec.threshold, spec.eps, spec.dis_max + 2.0, what)
+                t = cancel_moment(ctl, spec, np.eye(3)[a], point)
                 turns[i] += t
                 turned = turned or abs(t) > 0
             if not turned or len(axes) < 2:
                 break
         if turns:
-            ex.record.detail["turns_deg"] = [round(t, 4) for t in turns]
-    for m in n.maintained:  # make the kept contacts again
-        remake(ex, m.direction, m.sensor, m.threshold, n.eps, 2.0 * BREAK_MM + 2.0, f"{what}, keeping {m.text}")
-    ex.record.detail["reading"] = [round(float(v), 3) for v in ex.wrench]
+            detail["turns_deg"] = [round(t, 4) for t in turns]
+    for m in spec.kept:  # make the kept contacts again
+        remake(ctl, m.direction, m.sensor, m.threshold, spec.eps, 2.0 * BREAK_MM + 2.0,
+               f"{what}, keeping {m.text}" if m.text else what)
+    detail["reading"] = [round(float(v), 3) for v in ctl.wrench]
+    return detail
 
 
-# irot (§4.3.1 ctctdrpl): (translation axis, rotation axis)
-_IROT = {1: (0, 1), 2: (0, 2), 3: (1, 0), 4: (1, 2), 5: (2, 0), 6: (2, 1)}
-
-
-def _imposed_rotation(ex, n) -> None:
-    axis = np.asarray(n.rotation, float)
-    point = np.asarray(n.rotation_point, float)
+def _imposed_rotation(ctl, spec: ContactSpec) -> float:
+    axis, point = (np.asarray(v, float) for v in spec.rotation)
     total = 0.0
-    limit = math.degrees(n.dis_max)
-    while not passed(ex.wrench[n.sensor], n.threshold, n.eps):
+    limit = math.degrees(spec.dis_max)
+    while not passed(ctl.wrench[spec.sensor], spec.threshold, spec.eps):
         if total >= limit - 1e-9:
-            raise ex.failure(f"no contact within {limit:.2f}° of rotation about {_axis_text(axis)} of the tool frame")
-        step = min(0.1, limit - total) if limit - total > 1e-9 else 0.1
-        _turn(ex, axis, point, step)
+            raise ctl.contact_failure(f"no contact within {limit:.2f}° of rotation about {_axis_text(axis)} of the tool frame")
+        step = min(ROTATION_STEP_DEG, limit - total) if limit - total > 1e-9 else ROTATION_STEP_DEG
+        _turn(ctl, axis, point, step)
         total += step
-    ex.record.detail["turned_deg"] = round(total, 4)
+    return round(total, 4)
 
 
-def effort(ex, n) -> None:
-    """EFFORT (§2.3.3 "impose une certaine pression"): push along ``direction`` until every ``(X > a)``
-    holds, X's magnitude above ``a`` — pressing down along the tool's +z reads a negative Fz, and
-    ``(Fz > 40)`` asks for 40 N of pressure."""
+def break_contact(ctl, direction, distance: float, kept, eps: float, what: str) -> None:
+    """SUPPRIMER-C (``sprctct``): move away along ``direction`` by ``distance`` at fine speed; the contacts
+    to keep are then made again (§4.3.1)."""
+    from .controller import FINE_MOVE_MM
+
+    tool = ctl.tool_cmd
+    d = tool.R @ np.asarray(direction, float) * distance
+    ctl.fine_path(Pose(tool.R, tool.t + d), step_mm=FINE_MOVE_MM)
+    for m in kept:
+        remake(ctl, m.direction, m.sensor, m.threshold, eps, distance + 2.0,
+               f"{what}, keeping {m.text}" if m.text else what)
+
+
+def effort(ctl, direction, conditions, dis_max: float) -> dict:
+    """EFFORT (§2.3.3 "impose une certaine pression"): push along ``direction`` until every
+    ``(sensor, value)`` holds, the reading's magnitude above ``value`` — pressing down along the tool's +z
+    reads a negative Fz, and ``(Fz > 40)`` asks for 40 N of pressure. The values are evaluated before the
+    push (LM's ``tabseuil``)."""
     travelled = 0.0
     while True:
-        values = [(s, float(ex.value(v))) for s, v in n.conditions]
-        if all(abs(ex.wrench[s]) > abs(v) for s, v in values):
-            ex.record.detail["pushed_mm"] = round(travelled, 3)
-            return
-        if travelled >= n.dis_max - 1e-9:
-            raise ex.failure(f"the force conditions were not met within {n.dis_max:.1f} mm along "
-                             f"{_axis_text(n.direction)} of the tool frame")
-        _translate(ex, n.direction, STEP_MM)
+        if all(abs(ctl.wrench[s]) > abs(v) for s, v in conditions):
+            return {"pushed_mm": round(travelled, 3)}
+        if travelled >= dis_max - 1e-9:
+            raise ctl.contact_failure(f"the force conditions were not met within {dis_max:.1f} mm along "
+                              f"{_axis_text(direction)} of the tool frame")
+        _translate(ctl, direction, STEP_MM)
         travelled += STEP_MM

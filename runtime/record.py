@@ -1,12 +1,14 @@
 """Rerun recording of a simulated run (``lmobj run --rerun out.rrd``, ``--spawn``; docs/rerun.md).
 
-:class:`Recorder` is the executor's hook (``Executor(..., recorder=…)``): ``start`` logs the static
-scene, ``step`` is called after every control step, ``begin``/``end`` around every executed IR node,
-``finish`` once at the end (also after a failure). Per-step data (poses, F/T, thresholds, the tool's
+:class:`Recorder` is the controller's hook (``Controller(..., recorder=…)``, :mod:`.controller`), the same
+for an IR run and an LM run: ``start`` logs the static scene, ``step`` is called after every control
+step, ``begin``/``end`` around every executed instruction (an IR node, or an LM statement that acts on
+the cell), ``target`` for targets known only at run time, ``finish`` once at the end (also after a
+failure). Per-step data (poses, F/T, thresholds, the tool's
 position) is only appended to arrays in ``step`` and sent as columns (``send_columns``) at the end of
 each node, so that recording costs little: a ``log`` call per sample would double the run's time.
 Units: millimetres, newtons, N·m, seconds; timelines ``sim_time`` (simulated seconds) and
-``instruction`` (the index of the executed IR node, from 1).
+``instruction`` (the index of the executed instruction, from 1).
 """
 
 from __future__ import annotations
@@ -17,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from lmobj.compiler import ir
-from lmobj.compiler.geometry import concat
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+CONTACT_KINDS = ("Contact", "Effort", "contact", "effort")  # IR nodes, LM contact functions
 GHOST = [120, 200, 255, 90]
 SOLID = {True: [150, 150, 160, 255], False: [230, 140, 40, 255]}
 
@@ -61,11 +63,11 @@ def _quat_xyzw(pose):
 
 
 class Recorder:
-    def __init__(self, program: ir.Program, world, *, path: Path | None = None, spawn: bool = False,
+    def __init__(self, name: str, world, *, path: Path | None = None, spawn: bool = False,
                  application_id: str = "lmobj"):
         rr, rrb = _import_rerun()
-        self.rr, self.program, self.world = rr, program, world
-        self.rec = rr.RecordingStream(application_id, recording_id=f"{program.name}")
+        self.rr, self.world = rr, world
+        self.rec = rr.RecordingStream(application_id, recording_id=name)
         bp = blueprint(rrb)
         sinks = []
         if path is not None:
@@ -125,7 +127,8 @@ class Recorder:
         return None
 
     # -- static scene ----------------------------------------------------------------------------
-    def start(self, ex) -> None:
+    def start(self, ex, features=()) -> None:
+        """The static scene; ``features``: the names of the features to draw on their solids."""
         rr, rec = self.rr, self.rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         movable = set()
@@ -140,7 +143,7 @@ class Recorder:
         self.movable = sorted(movable)
         rec.log("world/ghost/tool", rr.Arrows3D(origins=[[0, 0, 0]] * 3, vectors=np.eye(3) * 40.0,
                                                 colors=[[255, 0, 0], [0, 255, 0], [0, 0, 255]]), static=True)
-        self._features(ex)
+        self._features(ex, features)
         self._robot_geometry(ex)
         self._set_time(ex)
 
@@ -159,12 +162,12 @@ class Recorder:
                 rec.log(cpath, rr.Mesh3D(vertex_positions=np.asarray(c.vertices, float), triangle_indices=tris,
                                          albedo_factor=color), static=True)
 
-    def _features(self, ex) -> None:
+    def _features(self, ex, features) -> None:
         """The named features the program uses, on their solids (faces outlined, edges, points)."""
         from lmobj.compiler.world import Feature
 
         rr, rec = self.rr, self.rec
-        for name in sorted(_feature_names(self.program)):
+        for name in sorted(features):
             found = [e for e in ex.world.lookup(tuple(name.split("."))) if isinstance(e, Feature)]
             if not found:
                 continue
@@ -281,48 +284,45 @@ class Recorder:
             rec.log(f"world/tool_path/{self.index:04d}", rr.LineStrips3D([path_pts], colors=[[255, 220, 0]]))
 
     # -- instructions ------------------------------------------------------------------------------
-    def begin(self, ex, node: ir.Node, record) -> None:
+    def begin(self, ex, record, text: str, threshold, ghosts: dict) -> None:
+        """An instruction starts: ``threshold`` (sensor, value) is plotted with the forces while it runs,
+        ``ghosts`` (name -> pose: the tool and the solids) are where the compiler's model says it ends."""
         self._flush_steps()
         self.index += 1
         self._set_time(ex)
-        self.threshold = None
-        if isinstance(node, ir.Contact):
-            self.threshold = (node.sensor, node.threshold)
-        elif isinstance(node, ir.MoveFrame) and node.guards:
-            self.threshold = (node.guards[0].sensor, node.guards[0].threshold)
-        elif isinstance(node, ir.Effort) and node.conditions:
-            self.threshold = (node.conditions[0][0], float(ex.value(node.conditions[0][1])))
-        if isinstance(node, ir.Motion) and node.model_after:  # the solver's target (a ghost)
-            for name, pose in node.model_after:
-                if name == ex.tool_name:
-                    self._pose("world/ghost/tool", pose)
-                elif name in self.movable:
-                    self._pose(f"world/ghost/{_part(name)}", pose)
+        self.threshold = threshold
+        self._ghosts(ex, ghosts)
 
-    def target(self, ex, tool2world) -> None:
-        """A target computed at run time (a RuntimeSolve, a re-solved situation): the ghost of the tool
-        there, and of what it carries (with the model's grasp)."""
-        self._pose("world/ghost/tool", tool2world)
-        for key, obj2tool in ex.model.attached.items():
-            name = ex.model.names[key]
-            if obj2tool is not None and name in self.movable:
-                self._pose(f"world/ghost/{_part(name)}", concat(obj2tool, tool2world))
+    def _ghosts(self, ex, ghosts: dict) -> None:
+        for name, pose in ghosts.items():
+            if pose is None:
+                continue
+            if name == ex.tool_name:
+                self._pose("world/ghost/tool", pose)
+            elif name in self.movable:
+                self._pose(f"world/ghost/{_part(name)}", pose)
 
-    def end(self, ex, record, node: ir.Node, failure: str | None = None) -> None:
+    def target(self, ex, ghosts: dict) -> None:
+        """A target computed at run time (a RuntimeSolve, an LM target): the ghost of the tool there, and
+        of what it carries."""
+        self._ghosts(ex, ghosts)
+
+    def end(self, ex, record, text: str, failure: str | None = None) -> None:
         self._flush_steps()
         rr, rec = self.rr, self.rec
         self._set_time(ex)
-        text = _source_text(node)
-        msg = f"line {record.line}: {text} — {record.node} {record.outcome}"
+        where = f"line {record.line}" if record.source_line is None else \
+            f"line {record.line} (source line {record.source_line})"
+        msg = f"{where}: {text} — {record.node} {record.outcome}"
         if failure:
             msg += f": {failure}"
         level = rr.TextLogLevel.ERROR if record.outcome == "failed" else rr.TextLogLevel.INFO
         rec.log("log/instructions", rr.TextLog(msg, level=level))
-        if record.node in ("Contact", "Effort") or record.outcome == "guard":
+        if record.node in CONTACT_KINDS or record.outcome == "guard":
             reading = ", ".join(f"{SENSORS[k]} {ex.wrench[k]:.1f}" for k in range(3))
             what = {"failed": "no contact", "guard": "guarded contact made"}.get(record.outcome, "contact made")
             detail = {k: v for k, v in record.detail.items() if k != "reading"}
-            rec.log("log/contacts", rr.TextLog(f"line {record.line}: {what} ({reading} N) {detail or ''}".rstrip(),
+            rec.log("log/contacts", rr.TextLog(f"{where}: {what} ({reading} N) {detail or ''}".rstrip(),
                                                level=rr.TextLogLevel.WARN if record.outcome == "failed"
                                                else rr.TextLogLevel.INFO))
 
@@ -346,16 +346,7 @@ class Recorder:
         rec.disconnect()
 
 
-def _source_text(node: ir.Node) -> str:
-    """The instruction as written, its first line without a comment ("…" when it goes on)."""
-    if node.span is None:
-        return node.instr
-    lines = node.span.text.splitlines()
-    first = lines[0].split(";")[0].rstrip()
-    return first + (" …" if len(lines) > 1 else "")
-
-
-def _feature_names(program: ir.Program) -> set[str]:
+def feature_names(program: ir.Program) -> set[str]:
     """Names of the features the program's relations name (as written in the IR's relation texts)."""
     import re
 

@@ -1,4 +1,5 @@
-"""``run(path, …)``: compile a program and execute it in a fresh PyBullet client (DIRECT, or GUI)."""
+"""Running a program in a fresh PyBullet client (DIRECT, or GUI): ``execute`` for the IR (compiled now
+or read from a file), ``execute_lm`` for an LM program, ``execute_loaded`` for either (:mod:`.load`)."""
 
 from __future__ import annotations
 
@@ -34,3 +35,25 @@ def execute(program, world, options: Options, *, model_dir: Path | None = None, 
         return ex.run()
     finally:
         p.disconnect(physicsClientId=client)
+
+
+def execute_lm(program, symbols, world, options: Options, *, model_dir: Path | None = None, recorder=None) -> Report:
+    """Run a checked LM program in a new PyBullet client; the client is closed afterwards."""
+    import pybullet as p
+
+    from .lm_exec import LMRun
+
+    client = connect(options.gui)
+    try:
+        return LMRun(program, symbols, world, client, options, model_dir=model_dir, recorder=recorder).run()
+    finally:
+        p.disconnect(physicsClientId=client)
+
+
+def execute_loaded(loaded, options: Options, *, model_dir: Path | None = None, recorder=None) -> Report:
+    """Run what :func:`lmobj.runtime.load.load` read."""
+    if loaded.kind == "lm":
+        return execute_lm(loaded.lm, loaded.symbols, loaded.world, options, model_dir=model_dir, recorder=recorder)
+    report = execute(loaded.ir, loaded.world, options, model_dir=model_dir, recorder=recorder)
+    report.input = loaded.kind
+    return report

@@ -1,6 +1,7 @@
-"""The back ends. Each target module has ``emit(program, out, *, emit_src=False) -> list[Diagnostic]``
-writing one IR program (``lmobj.compiler.ir.Program``) to the text stream ``out``; targets are imported
-only when used (the LM target must not import the simulation stack).
+"""The back ends. Each target module has ``emit(program, out, *, emit_src=False, out_dir=None) ->
+list[Diagnostic]`` writing one IR program (``lmobj.compiler.ir.Program``) to the text stream ``out``
+(``out_dir``: the folder the output goes to, which the files it names are relative to); targets are
+imported only when used (the LM target must not import the simulation stack).
 
 | name | module | output |
 |---|---|---|

@@ -6,7 +6,7 @@ move known only at run time is written ``(DEPLACER objet :EXECUTION)``."""
 from __future__ import annotations
 
 
-def emit(program, out, *, emit_src: bool = False) -> list:
+def emit(program, out, *, emit_src: bool = False, out_dir=None) -> list:
     out.write(f"; model-update history of {program.name} (nominal)\n")
     for entry in program.history:
         out.write(entry + "\n")

@@ -1,21 +1,27 @@
-"""``--target ir``: the IR as JSON, format ``lmobj-ir/1`` (SPEC §6.2, docs/ir.md).
+"""``--target ir``: the IR as JSON, format ``lmobj-ir/1`` (docs/ir.md), and back: ``lmobj run prog.json``
+runs the IR a compiler wrote (:func:`load`).
 
-Every instruction's nodes carry ``instr`` and ``line``; every motion carries ``mover``,
-``transform_world`` (4×4, mm; null when known only at run time), ``method``, ``residuals``, ``dof_left``
-and ``model_after``; the top level has ``final_model``. Poses are ``{"position": [x, y, z] (mm),
-"quaternion": [w, x, y, z]}``. Floats are rounded to ``DECIMALS`` places (1e-10 mm, 1e-10 rad: far
-below any tolerance, and it turns rounding noise such as 8e-17 into 0) and written by ``repr``, so two
-runs give the same bytes.
+Every instruction's nodes carry ``instr``, ``line``, ``column`` and ``span`` (character offsets into the
+program text, which the document carries as ``source``, so that a run names the source line of what
+failed); every motion carries ``mover``, ``transform_world`` (4×4, mm; null when known only at run
+time), ``method``, ``residuals``, ``dof_left`` and ``model_after``; the top level has ``final_model``.
+Poses are ``{"position": [x, y, z] (mm), "quaternion": [w, x, y, z]}``. Floats are rounded to
+``DECIMALS`` places (1e-10 mm, 1e-10 rad: far below any tolerance, and it turns rounding noise such as
+8e-17 into 0) and written by ``repr``, so two runs give the same bytes. The document holds everything a
+run needs except the world, which ``world`` names relative to the document.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
 
 import numpy as np
 
 from lmobj.compiler import ir
 from lmobj.compiler.geometry import Pose
+from lmobj.compiler.source import SourceFile, Span
 
 FORMAT = "lmobj-ir/1"
 DECIMALS = 10
@@ -79,8 +85,13 @@ def relation(r: ir.RelRef) -> dict:
     return {"relation": r.text, "mover": entity(r.a), "fixed": entity(r.b)}
 
 
+def guard(g: ir.Guard) -> dict:
+    return {"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold}
+
+
 def node(n: ir.Node) -> dict:
-    out = {"node": type(n).__name__, "instr": n.instr, "line": n.line}
+    out = {"node": type(n).__name__, "instr": n.instr, "line": n.line, "column": n.column,
+           "span": None if n.span is None else [n.span.start, n.span.end]}
     if isinstance(n, ir.Motion):
         s = n.solved
         out.update({
@@ -97,9 +108,10 @@ def node(n: ir.Node) -> dict:
     if isinstance(n, ir.MoveFrame):
         out.update({"frame": n.frame, "frame_in_tool": pose(n.frame_in_tool), "relative": pose(n.relative),
                     "target": pose(n.target), "mode": n.mode, "speed": n.speed, "via": [pose(p) for p in n.via],
-                    "guards": [{"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold}
-                               for g in n.guards],
-                    "relations": [relation(r) for r in n.relations]})
+                    "guards": [guard(g) for g in n.guards], "target_frame": n.target_frame,
+                    "target_frame_pose": pose(n.target_frame_pose),
+                    "relations": [relation(r) for r in n.relations],
+                    "anchor": n.anchor, "anchor_pose": pose(n.anchor_pose)})
     elif isinstance(n, ir.MoveJoints):
         out.update({"joints_deg": list(n.values), "speed": n.speed})
     elif isinstance(n, ir.Gripper):
@@ -119,14 +131,16 @@ def node(n: ir.Node) -> dict:
         out.update({"direction": _v(n.direction), "dis_max": n.dis_max,
                     "conditions": [{"sensor": ir.SENSORS[s], "above": expr(v)} for s, v in n.conditions]})
     elif isinstance(n, ir.BreakContact):
-        out.update({"direction": _v(n.direction), "distance": n.distance,
+        out.update({"direction": _v(n.direction), "distance": n.distance, "eps": n.eps,
                     "maintained": [maintained(m) for m in n.maintained]})
     elif isinstance(n, ir.Correct):
         out.update({"kind": "rotation" if n.rotation else "translation", "direction": expr(n.direction),
                     "amplitude": expr(n.amplitude), "point": expr(n.point) if n.point is not None else None,
-                    "relations": [relation(r) for r in n.relations]})
+                    "relations": [relation(r) for r in n.relations], "corrects": list(n.corrects),
+                    "back_off_above": n.back_off_above, "back_off_mm": n.back_off_mm})
     elif isinstance(n, ir.RuntimeSolve):
-        out.update({"relations": [relation(r) for r in n.relations], "mode": n.mode, "speed": n.speed})
+        out.update({"relations": [relation(r) for r in n.relations], "mode": n.mode, "speed": n.speed,
+                    "guards": [guard(g) for g in n.guards]})
     elif isinstance(n, (ir.Save, ir.Restore)):
         out["path"] = n.path
     elif isinstance(n, ir.WriteHistory):
@@ -149,21 +163,254 @@ def maintained(m: ir.Maintained) -> dict:
             "direction": _v(m.direction)}
 
 
-def to_json(program: ir.Program) -> dict:
+def to_json(program: ir.Program, *, out_dir=None) -> dict:
+    source = program.source
     return {
         "format": FORMAT,
         "program": program.name,
-        "world": program.world,
+        "world": ir.world_reference(program, out_dir),
         "tool": program.tool,
         "tool_frame": program.tool_frame,
         "uncertainty": {"position_mm": program.uncertainty[0], "angle_deg": program.uncertainty[1]},
         "solids": {name: dict(pose(p) or {}, fixed=fixed) for name, p, fixed in program.solids},
+        "variables": [[k, t] for k, t in program.variables],
         "instructions": [node(n) for n in program.body],
         "final_model": None if program.final_model is None else {name: pose(p) for name, p in program.final_model},
         "history": list(program.history),
+        "source": None if source is None else {"name": ir.source_reference(program, out_dir), "text": source.text},
     }
 
 
-def emit(program: ir.Program, out, *, emit_src: bool = False) -> list:
-    out.write(json.dumps(_rounded(to_json(program)), indent=1, ensure_ascii=False) + "\n")
+def emit(program: ir.Program, out, *, emit_src: bool = False, out_dir=None) -> list:
+    out.write(json.dumps(_rounded(to_json(program, out_dir=out_dir)), indent=1, ensure_ascii=False) + "\n")
     return []
+
+
+# == reading it back ==================================================================================
+
+class FormatError(ValueError):
+    """The document is not an ``lmobj-ir/1`` IR that this version can run; the message says where."""
+
+
+def load(text: str, name: str = "program.json") -> ir.Program:
+    """The IR of a ``--target ir`` document; :class:`FormatError` for anything else. The program's
+    spans point into the source text the document carries (named ``name``'s folder + its name)."""
+    def no_constant(c):
+        raise FormatError(f"{c} is not a number a program can hold")
+
+    try:
+        data = json.loads(text, parse_constant=no_constant)
+    except json.JSONDecodeError as e:
+        raise FormatError(f"not JSON: {e.msg} at line {e.lineno}, column {e.colno}") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise FormatError(f"not an {FORMAT} document (its \"format\" is {data.get('format')!r})"
+                          if isinstance(data, dict) else f"not an {FORMAT} document")
+    reader = _Reader(data, name)
+    try:
+        program = reader.program()
+        ir.verify(program)
+    except FormatError:
+        raise
+    except ir.IRError as e:
+        raise FormatError(f"the IR breaks an invariant: {e}") from None
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+        raise FormatError(f"malformed {reader.where}: {type(e).__name__}: {e}") from None
+    return program
+
+
+class _Reader:
+    def __init__(self, data: dict, name: str):
+        self.data = data
+        self.where = "document"
+        src = data.get("source")
+        self.source = None
+        if isinstance(src, dict) and isinstance(src.get("text"), str):
+            folder = os.path.dirname(name)
+            path = os.path.normpath(os.path.join(folder, str(src.get("name") or "program.lmo")))
+            self.source = SourceFile.from_text(path, src["text"])
+
+    def program(self) -> ir.Program:
+        d = self.data
+        solids = tuple((str(n), self.pose(p), bool(p["fixed"])) for n, p in d["solids"].items())
+        body = tuple(self.node(n) for n in d["instructions"])
+        final = None if d.get("final_model") is None else tuple(
+            (str(n), self.pose(p)) for n, p in d["final_model"].items())
+        u = d["uncertainty"]
+        return ir.Program(str(d["program"]), d.get("world"), body, solids, (), final,
+                          tuple(str(e) for e in d.get("history", [])), str(d["tool"]), str(d["tool_frame"]),
+                          (self.num(u["position_mm"]), self.num(u["angle_deg"])),
+                          tuple((str(k), str(t)) for k, t in d.get("variables", [])), None, self.source)
+
+    # -- values ---------------------------------------------------------------------------------------
+    @staticmethod
+    def num(x) -> float:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise FormatError(f"{x!r} is not a finite number")
+        return float(x)
+
+    def vec(self, v, n: int = 3) -> np.ndarray:
+        if not isinstance(v, list) or len(v) != n:
+            raise FormatError(f"{v!r} is not a list of {n} numbers")
+        return np.array([self.num(x) for x in v])
+
+    def pose(self, p) -> Pose | None:
+        if p is None:
+            return None
+        q = self.vec(p["quaternion"], 4)
+        if float(np.linalg.norm(q)) < 1e-9:
+            raise FormatError("a zero quaternion")
+        return Pose.from_quaternion(q / np.linalg.norm(q), self.vec(p["position"]))
+
+    def sensor(self, s) -> int:
+        if s not in ir.SENSORS:
+            raise FormatError(f"{s!r} is not a sensor ({', '.join(ir.SENSORS)})")
+        return ir.SENSORS.index(s)
+
+    def span(self, d: dict) -> Span | None:
+        sp = d.get("span")
+        if sp is None or self.source is None:
+            return None
+        start, end = int(sp[0]), int(sp[1])
+        if not 0 <= start <= end <= len(self.source.text):
+            raise FormatError(f"span {sp} is outside the source text")
+        return Span(self.source, start, end)
+
+    def expr(self, e) -> ir.Expr:
+        if "num" in e:
+            return ir.ENum(self.num(e["num"]))
+        if "var" in e:
+            return ir.EVar(str(e["var"]))
+        if "sensor" in e:
+            return ir.ESensor(self.sensor(e["sensor"]))
+        if "true" in e:
+            return ir.ETrue()
+        if "op" in e:
+            op = e["op"]
+            cls = ir.EBin if op in ("+", "-", "*", "/") else ir.ECmp if op in ("=", "<", ">", "<=", ">=") else None
+            if cls is None:
+                raise FormatError(f"unknown operator {op!r}")
+            return cls(op, self.expr(e["left"]), self.expr(e["right"]))
+        if "not" in e:
+            return ir.ENot(self.expr(e["not"]))
+        if "and" in e:
+            return ir.EAnd(tuple(self.expr(o) for o in e["and"]))
+        if "or" in e:
+            return ir.EOr(tuple(self.expr(o) for o in e["or"]))
+        if "vector" in e:
+            x, y, z = (self.expr(c) for c in e["vector"])
+            return ir.EVec(x, y, z)
+        if "verify" in e:
+            return ir.EVerify(tuple(self.relation(r) for r in e["verify"]), self.num(e["tol_mm"]),
+                              self.num(e["tol_rad"]))
+        if "direction_of" in e:
+            return ir.EEntityVector(self.entity(e["direction_of"]))
+        raise FormatError(f"unknown expression {sorted(e)}")
+
+    def entity(self, e) -> ir.EntityRef:
+        kind = e["kind"]
+        if kind not in ("point", "line", "axis", "plane", "frame", "vector"):
+            raise FormatError(f"unknown entity kind {kind!r}")
+        return ir.EntityRef(str(e["name"]), None if e["solid"] is None else str(e["solid"]), kind, bool(e["real"]),
+                            self.vec(e["point"]), None if e.get("direction") is None else self.vec(e["direction"]),
+                            None if e.get("quaternion") is None else self.vec(e["quaternion"], 4))
+
+    def relation(self, r) -> ir.RelRef:
+        return ir.RelRef(str(r["relation"]), self.entity(r["mover"]), self.entity(r["fixed"]))
+
+    def guard(self, g) -> ir.Guard:
+        return ir.Guard(str(g["relation"]), self.sensor(g["sensor"]), self.num(g["threshold"]))
+
+    def maintained(self, m) -> ir.Maintained:
+        return ir.Maintained(str(m["relation"]), self.sensor(m["sensor"]), self.num(m["threshold"]),
+                             self.vec(m["direction"]))
+
+    def solved(self, d) -> ir.Solved:
+        m = d.get("transform_world")
+        transform = None
+        if m is not None:
+            M = np.array([self.vec(row, 4) for row in m])
+            transform = Pose(M[:3, :3], M[:3, 3])
+        return ir.Solved(transform, str(d.get("method")), tuple(
+            (str(r["relation"]), self.num(r["distance_mm"]), self.num(r["angle_rad"])) for r in d.get("residuals", [])),
+            int(d["dof_left"]) if d.get("dof_left") is not None else 0, tuple(str(w) for w in d.get("warnings", [])))
+
+    # -- nodes ----------------------------------------------------------------------------------------
+    def node(self, d) -> ir.Node:
+        kind = d["node"]
+        self.where = f"{kind} node (line {d.get('line')})"
+        kw = {"instr": str(d["instr"]), "span": self.span(d)}
+        if kind in _MOTIONS:
+            mover = tuple(str(m) for m in d["mover"])
+            after = d.get("model_after")
+            kw.update(mover=mover, solved=self.solved(d), model_after=None if after is None else tuple(
+                (str(n), self.pose(p)) for n, p in after.items()))
+        if kind == "MoveFrame":
+            return ir.MoveFrame(
+                frame=str(d["frame"]), frame_in_tool=self.pose(d["frame_in_tool"]), relative=self.pose(d["relative"]),
+                target=self.pose(d["target"]), mode=str(d["mode"]), speed=self.num(d["speed"]),
+                via=tuple(self.pose(p) for p in d["via"]), guards=tuple(self.guard(g) for g in d["guards"]),
+                target_frame=d.get("target_frame"), target_frame_pose=self.pose(d.get("target_frame_pose")),
+                relations=tuple(self.relation(r) for r in d["relations"]), anchor=d.get("anchor"),
+                anchor_pose=self.pose(d.get("anchor_pose")), **kw)
+        if kind == "MoveJoints":
+            return ir.MoveJoints(values=tuple(self.num(v) for v in d["joints_deg"]), speed=self.num(d["speed"]), **kw)
+        if kind == "Gripper":
+            return ir.Gripper(action=str(d["action"]), **kw)
+        if kind == "Bind":
+            return ir.Bind(obj=str(d["object"]), to=str(d["to"]), **kw)
+        if kind == "Unbind":
+            return ir.Unbind(obj=str(d["object"]), from_=str(d["from"]), **kw)
+        if kind == "Contact":
+            rot = d.get("rotation")
+            axis = d.get("axis")
+            return ir.Contact(
+                kind=str(d["kind"]), direction=self.vec(d["direction"]), axis=None if axis is None else "xyz".index(axis),
+                sensor=self.sensor(d["sensor"]), threshold=self.num(d["threshold"]), dis_max=self.num(d["dis_max"]),
+                eps=self.num(d["eps"]), irot=None if d.get("irot") is None else int(d["irot"]),
+                rotation_frame=self.vec(d["rotation_frame"]), moment_limit=self.num(d["moment_limit"]),
+                rotation=None if rot is None else self.vec(rot["axis"]),
+                rotation_point=None if rot is None else self.vec(rot["point"]),
+                maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]), **kw)
+        if kind == "Effort":
+            return ir.Effort(direction=self.vec(d["direction"]), dis_max=self.num(d["dis_max"]), conditions=tuple(
+                (self.sensor(c["sensor"]), self.expr(c["above"])) for c in d["conditions"]), **kw)
+        if kind == "BreakContact":
+            return ir.BreakContact(direction=self.vec(d["direction"]), distance=self.num(d["distance"]),
+                                   eps=self.num(d["eps"]), maintained=tuple(self.maintained(m) for m in d["maintained"]),
+                                   **kw)
+        if kind == "Correct":
+            return ir.Correct(direction=self.expr(d["direction"]), amplitude=self.expr(d["amplitude"]),
+                              rotation=d["kind"] == "rotation",
+                              point=None if d.get("point") is None else self.expr(d["point"]),
+                              relations=tuple(self.relation(r) for r in d["relations"]),
+                              corrects=tuple(str(c) for c in d["corrects"]),
+                              back_off_above=self.num(d["back_off_above"]), back_off_mm=self.num(d["back_off_mm"]), **kw)
+        if kind == "RuntimeSolve":
+            return ir.RuntimeSolve(relations=tuple(self.relation(r) for r in d["relations"]), mode=str(d["mode"]),
+                                   speed=self.num(d["speed"]), guards=tuple(self.guard(g) for g in d.get("guards", [])),
+                                   **kw)
+        if kind in ("Save", "Restore"):
+            path = d.get("path")
+            return (ir.Save if kind == "Save" else ir.Restore)(path=None if path is None else str(path), **kw)
+        if kind == "WriteHistory":
+            return ir.WriteHistory(entries=tuple(str(e) for e in d["entries"]), **kw)
+        if kind == "Assign":
+            return ir.Assign(var=str(d["var"]), value=self.expr(d["value"]), **kw)
+        if kind == "Verify":
+            test = self.expr(d["test"])
+            if not isinstance(test, ir.EVerify):
+                raise FormatError("a Verify node tests a VRF-SITUATION")
+            return ir.Verify(test=test, **kw)
+        if kind == "While":
+            n = int(d["max_iterations"])
+            if n < 0:
+                raise FormatError(f"max_iterations {n}")
+            return ir.While(condition=self.expr(d["condition"]), body=tuple(self.node(b) for b in d["body"]),
+                            max_iterations=n, **kw)
+        if kind == "Cond":
+            return ir.Cond(clauses=tuple((None if c["test"] is None else self.expr(c["test"]),
+                                          tuple(self.node(b) for b in c["body"])) for c in d["clauses"]), **kw)
+        raise FormatError(f"unknown node {kind!r}")
+
+
+_MOTIONS = {"MoveFrame", "MoveJoints", "Contact", "BreakContact", "Correct", "RuntimeSolve"}

@@ -5,6 +5,6 @@ from __future__ import annotations
 from lmobj.compiler.ir import format_ir
 
 
-def emit(program, out, *, emit_src: bool = False) -> list:
+def emit(program, out, *, emit_src: bool = False, out_dir=None) -> list:
     out.write(format_ir(program))
     return []

@@ -1,9 +1,21 @@
-"""``--target lm``: an LM program (SPEC §6.1; the dialect is documented in docs/lm.md).
+"""``--target lm``: an LM program (the dialect is documented in docs/lm.md, its vocabulary is
+:mod:`lmobj.compiler.lm_dialect`), which ``lmobj run prog.lm`` executes on the same simulated controller
+as the IR.
 
-The output is deterministic: numbers have six decimals, names are sanitised the same way every time,
-declarations come in a fixed order. ``ROBOT`` is the tool frame. After every contact call the program
-checks ``iret`` and stops (``ECHEC``) when the contact failed (thesis §4.4: the next motion runs only if
-the previous one succeeded). A run-time Solve cannot be written in LM: it is diagnostic E901.
+Each IR node becomes the LM statements that do what the IR executor does for it (runtime/executor.py):
+the same controller instructions, in the same order, with the same parameters. In particular:
+
+- ``VITESSE`` and ``MODE`` are written wherever they change on some path: the state is forgotten at the
+  start of every branch and loop body and after every ``SI`` and ``TANTQUE``;
+- a ``CORRIGER`` that corrects the model of its fixed side writes that correction (``f := ROBOT *
+  (INVERSE(avant) * f)``), and absolute targets on a corrected solid are written relative to its frame
+  (``DEPLACER ROBOT A f * t``), so that they follow it;
+- maintained plane and line contacts turn about the rotation frame the IR gives, like the free ones.
+
+Where LM cannot say what the IR does the target refuses with a diagnostic: E901 for a run-time solve,
+E906 otherwise. The output is deterministic: numbers have six decimals, names are sanitised the same
+way every time, declarations come in a fixed order. After every contact call the program checks
+``iret`` and stops (``ECHEC``) when the contact failed (thesis §4.4).
 """
 
 from __future__ import annotations
@@ -15,15 +27,11 @@ import unicodedata
 import numpy as np
 
 from lmobj.compiler import ir
+from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.diagnostics import Diagnostic, Severity
-from lmobj.compiler.geometry import Pose
+from lmobj.compiler.geometry import Pose, concat, rotation_between
 
 RAD = 180.0 / math.pi
-SPEED_FINE = 0.05  # fine motions run at minimal speed (thesis §2.3.3)
-IRS = {1: ("x", "y"), 2: ("x", "z"), 3: ("y", "x"), 4: ("y", "z"), 5: ("z", "x"), 6: ("z", "y")}
-LM_KEYWORDS = {"robot", "station", "iret", "nvrep", "tabcapt", "tabseuil", "tabvap", "vx", "vy", "vz", "fx", "fy",
-               "fz", "mx", "my", "mz", "et", "ou", "non", "vrai", "faux", "debut", "fin", "var", "programme", "si",
-               "alors", "sinon", "finsi", "tantque", "faire", "finfaire"}
 
 
 def num(x: float) -> str:
@@ -39,6 +47,10 @@ def quat(q) -> str:
     return "QUAT(" + ", ".join(num(c) for c in np.asarray(q, float).ravel()) + ")"
 
 
+def string(text: str) -> str:
+    return "'" + text.replace("'", "''").replace("{", "(").replace("}", ")").replace("\n", " ") + "'"
+
+
 def _is_identity(p: Pose) -> bool:
     return float(np.linalg.norm(p.t)) < 5e-7 and float(np.abs(p.R - np.eye(3)).max()) < 1e-9
 
@@ -48,7 +60,7 @@ class _Names:
 
     def __init__(self):
         self.by_source: dict[str, str] = {}
-        self.used: set[str] = set(LM_KEYWORDS)
+        self.used: set[str] = set(D.KEYWORDS)
 
     def __call__(self, name: str) -> str:
         if name in self.by_source:
@@ -81,22 +93,25 @@ def transform(p: Pose) -> str:
     return " * ".join(parts) if parts else "IDENTITE"
 
 
+class _Refuse(Exception):
+    """LM cannot say what this node does (E906)."""
+
+
 class _Writer:
     def __init__(self, program: ir.Program, emit_src: bool):
         self.program = program
         self.emit_src = emit_src
         self.names = _Names()
         self.lines: list[str] = []
-        self.frames: dict[str, Pose] = {}  # declared frames and their initial poses
+        self.frames: dict[str, Pose | None] = {}  # declared REPERE variables and their initial poses
+        self.objects: dict[str, str] = {}  # OBJET variable -> solid
+        self.scratch: dict[str, str] = {}  # other variables the writer needs -> type
         self.diagnostics: list[Diagnostic] = []
         self.max_table = 1
         self.counters: list[str] = []
-        self.saves = 0
-        self.last_save: dict = {}
-        self.speed = None
-        self.mode = None
+        self.speed: float | None = None
+        self.mode: str | None = None
         self.indent = 1
-        self.solid_names = {name for name, _, _ in program.solids}
 
     # -- output helpers --------------------------------------------------------------------------
     def say(self, text: str) -> None:
@@ -104,8 +119,19 @@ class _Writer:
 
     def frame(self, name: str, pose: Pose | None = None) -> str:
         ident = self.names(name)
-        if ident not in self.frames:
+        if ident not in self.frames and ident not in self.objects:
             self.frames[ident] = pose
+        return ident
+
+    def solid(self, name: str) -> str:
+        """The OBJET variable of a solid."""
+        ident = self.names(name)
+        self.objects.setdefault(ident, name)
+        return ident
+
+    def var_scratch(self, name: str, typ: str) -> str:
+        ident = self.names(name)
+        self.scratch.setdefault(ident, typ)
         return ident
 
     def target(self, pose: Pose) -> str:
@@ -118,16 +144,20 @@ class _Writer:
                 text = text[:99] + "…"
             self.say(f"{{ ligne {n.line}: {text.replace('{', '(').replace('}', ')')} }}")
 
-    def settings(self, speed: float, mode: str) -> None:
+    def settings(self, speed: float, mode: str | None) -> None:
         if speed != self.speed:
             self.say(f"VITESSE({num(speed)}) ;")
             self.speed = speed
-        if mode != self.mode:
+        if mode is not None and mode != self.mode:
             self.say(f"MODE {mode} ;")
             self.mode = mode
 
+    def forget_settings(self) -> None:
+        """Control flow: the speed and mode here depend on the path taken."""
+        self.speed = self.mode = None
+
     def check(self, n: ir.Node, what: str) -> None:
-        self.say(f"SI iret = 0 ALORS ECHEC({n.line or 0}, '{what}') FINSI ;")
+        self.say(f"SI iret = 0 ALORS ECHEC({n.line or 0}, {string(what)}) FINSI ;")
 
     def tables(self, triples) -> str:
         """Fill tabcapt/tabseuil/tabvap; the count to pass (thesis §4.3.1)."""
@@ -137,6 +167,9 @@ class _Writer:
                      f"{vect(m.direction)} ;")
         return str(len(triples))
 
+    def owner(self, solid: str | None) -> str:
+        return self.solid(solid) if solid is not None else "STATION"
+
     # -- expressions -------------------------------------------------------------------------------
     def expr(self, e) -> str:
         if isinstance(e, ir.ENum):
@@ -144,10 +177,12 @@ class _Writer:
         if isinstance(e, ir.EVar):
             return self.var(e.name)
         if isinstance(e, ir.ESensor):
-            return ir.SENSORS[e.index].upper()
+            return D.SENSORS[e.index]
         if isinstance(e, ir.ETrue):
             return "VRAI"
-        if isinstance(e, (ir.EBin, ir.ECmp)):
+        if isinstance(e, ir.EBin):
+            return f"({self.expr(e.left)} {e.op} {self.expr(e.right)})"
+        if isinstance(e, ir.ECmp):
             return f"({self.expr(e.left)} {e.op} {self.expr(e.right)})"
         if isinstance(e, ir.ENot):
             return f"(NON {self.expr(e.operand)})"
@@ -160,8 +195,8 @@ class _Writer:
             return "(" + " ET ".join(self.verify(r, e) for r in e.relations) + ")"
         if isinstance(e, ir.EEntityVector):
             ent = e.entity
-            owner = self.frame(ent.solid) if ent.solid is not None else "STATION"
-            return f"DIRECTION({owner}, {vect(ent.direction)})"
+            v = ent.direction if ent.direction is not None else ent.point
+            return f"DIRECTION({self.owner(ent.solid)}, {vect(v)})"
         raise TypeError(e)  # pragma: no cover
 
     def var(self, key: str) -> str:
@@ -169,7 +204,10 @@ class _Writer:
 
     def verify(self, r: ir.RelRef, e: ir.EVerify) -> str:
         def ref(ent: ir.EntityRef) -> str:
-            owner = self.frame(ent.solid) if ent.solid is not None else "STATION"
+            owner = self.owner(ent.solid)
+            if ent.kind == "frame":  # the frame itself: its pose in its solid
+                frame = Pose.from_quaternion(ent.quaternion, ent.point)
+                return f"'repere', {owner} * {transform(frame)}, {vect(np.zeros(3))}, {vect(np.zeros(3))}"
             d = ent.direction if ent.direction is not None else np.zeros(3)
             return f"'{_KIND_NAMES[ent.kind, ent.real]}', {owner}, {vect(ent.point)}, {vect(d)}"
         return f"VRFREL({ref(r.a)}, {ref(r.b)}, {num(e.tol_mm)}, {num(e.tol_rad)})"
@@ -181,95 +219,129 @@ class _Writer:
             if n.span is not None and (last is None or n.span != last):
                 self.source_comment(n)
                 last = n.span
-            getattr(self, "n_" + type(n).__name__)(n)
+            try:
+                _HANDLERS[type(n)](self, n)
+            except _Refuse as r:
+                self.diagnostics.append(Diagnostic(
+                    Severity.ERROR, "E906", f"the LM target cannot express this: {r}", n.span,
+                    help="compile with --target ir for the simulator"))
 
     def n_MoveFrame(self, n: ir.MoveFrame) -> None:
         self.settings(n.speed, n.mode)
-        if n.guards:  # dplgarde stops when a sensor passes its threshold (no directions: nothing is kept)
-            self.max_table = max(self.max_table, len(n.guards))
-            for i, g in enumerate(n.guards, start=1):
-                self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
-        if n.target is not None:
-            if n.target_frame is not None:  # frame on frame, as §3.2 writes it
-                mobile = "ROBOT" if n.frame == self.program.tool_frame else self.frame(n.frame)
-                goal = self.frame(n.target_frame, n.target_frame_pose)
-            else:  # an absolute target of the tool frame
-                mobile, goal = "ROBOT", self.target(n.target)
-            via = ""
-            if n.via:
-                via = " VIA " + " ".join(self.frame(f"{goal}_via{i}", p) for i, p in enumerate(n.via, start=1))
-            self._move(n, mobile, "A", goal, via)
-            return
-        if n.relative is not None and _is_identity(n.relative):
-            self.say("{ deja en situation : pas de mouvement }")
-            return
         mobile = "ROBOT"
+        fit = n.frame_in_tool
         if n.frame not in ("robot", self.program.tool_frame):
             mobile = "nvrep" if n.frame == "nv-rep-dep" else self.frame(n.frame)
+        if n.target is not None:
+            if n.target_frame is not None:  # frame on frame, as §3.2 writes it: where the mobile frame goes
+                goal_pose = n.target_frame_pose
+            else:  # an absolute target of the mobile frame
+                goal_pose = concat(fit, n.target)
+            if n.anchor is not None:  # relative to a solid CORRIGER may correct: it follows that solid
+                goal = f"{self.solid(n.anchor)} * {transform(concat(goal_pose, n.anchor_pose.inverse()))}"
+            elif n.target_frame is not None:
+                goal = self.frame(n.target_frame, goal_pose)
+            else:
+                goal = self.target(goal_pose)
+            stem = goal if n.anchor is None else "cible"
+            vias = [self.frame(f"{stem}_via{i}", concat(fit, p)) for i, p in enumerate(n.via, start=1)]
+            self._move(n, mobile, "A", goal, vias)
+            return
+        if _is_identity(n.relative) and not n.guards:
+            self.say("{ deja en situation : pas de mouvement }")
+            return
         self._move(n, mobile, "DE", transform(n.relative))
 
-    def _move(self, n: ir.MoveFrame, mobile: str, verb: str, goal: str, via: str = "") -> None:
+    def _move(self, n: ir.MoveFrame, mobile: str, verb: str, goal: str, vias=()) -> None:
         """``DEPLACER mobile A|DE goal`` (or ``dplgarde`` with guards), the moved frame bound to the robot
         for the move when it is not the robot's own (§3.2, §4.2.1)."""
         if mobile != "ROBOT":
             self.say(f"LIER {mobile} A ROBOT PAR {transform(n.frame_in_tool)} ;")
-        if n.guards:
-            self.say(f"iret := dplgarde({mobile}, {goal}, {len(n.guards)}, tabcapt, tabseuil) ;")
+        if n.guards:  # dplgarde stops when a sensor passes its threshold; through each VIA frame in turn
+            self.max_table = max(self.max_table, len(n.guards))
+            for i, g in enumerate(n.guards, start=1):
+                self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
+            steps = list(vias) + [goal]
+            for k, step in enumerate(steps):
+                call = f"iret := dplgarde({mobile}, {step}, {len(n.guards)}, tabcapt, tabseuil)"
+                if k + 1 < len(steps):
+                    self.say(f"{call} ;")
+                    self.say("SI iret = 0 ALORS")
+                    self.indent += 1
+                else:
+                    self.say(f"{call} ;")
+            for _ in steps[1:]:
+                self.indent -= 1
+                self.say("FINSI ;")
         else:
+            via = (" VIA " + " ".join(vias)) if vias else ""
             self.say(f"DEPLACER {mobile} {verb} {goal}{via} ;")
         if mobile != "ROBOT":
             self.say(f"DELIER {mobile} ;")
 
     def n_MoveJoints(self, n: ir.MoveJoints) -> None:
-        self.settings(n.speed, self.mode or "LIBRE")
-        for i, v in enumerate(n.values, start=1):  # §3.2
-            self.say(f"DEPLACER-AXE {i} A {num(v)} ;")
+        self.settings(n.speed, None)
+        self.say("DEPLACER-AXES A " + ", ".join(num(v) for v in n.values) + " ;")
 
     def n_Gripper(self, n: ir.Gripper) -> None:
         self.say(f"{n.action} ;")
 
     def n_Bind(self, n: ir.Bind) -> None:
-        to = "ROBOT" if n.to == self.program.tool else self.frame(n.to)
-        self.say(f"LIER {self.frame(n.obj)} A {to} ;")
+        to = "ROBOT" if n.to == self.program.tool else self.solid(n.to)
+        self.say(f"LIER {self.solid(n.obj)} A {to} ;")
 
     def n_Unbind(self, n: ir.Unbind) -> None:
-        self.say(f"DELIER {self.frame(n.obj)} ;")
+        self.say(f"DELIER {self.solid(n.obj)} ;")
 
     def n_Contact(self, n: ir.Contact) -> None:
-        self.settings(SPEED_FINE, "CARTESIEN")
+        self.settings(ir.SPEED_FINE, "CARTESIEN")
+        direction = np.asarray(n.direction, float)
+        k = int(np.argmax(np.abs(direction)))
+        aligned = abs(abs(float(direction[k])) - 1.0) < 1e-9
+        if n.rotation is None and aligned and (direction[k] > 0) == (n.threshold > 0):
+            raise _Refuse(f"a threshold of {n.threshold:g} seeks the contact the other way (docs/lm.md, the sign rule)")
+        if n.moment_limit != D.MOMENT:
+            raise _Refuse(f"the contact functions cancel moments below {D.MOMENT:g} N·m, not {n.moment_limit:g}")
+        seuil, dismax = num(n.threshold), num(n.dis_max)
         count = self.tables(n.maintained) if n.maintained else "0"
-        seuil, dismax, eps = num(n.threshold), num(n.dis_max), num(n.eps)
-        axis_aligned = n.axis is not None and abs(abs(float(n.direction[n.axis])) - 1.0) < 1e-9
+        tabs = f"{count}, tabcapt, tabseuil, tabvap"
+        frame = transform(Pose.from_translation(n.rotation_frame))
+        axis = vect(D.axis_of(direction, n.threshold))  # the sign rule: motion = −sign(seuil)·axis
+        thesis_eps = n.eps == D.EPS
         if n.rotation is not None:  # SUIVANT imposed a rotation: about nvrep's z axis, placed on it
-            z = np.array([0.0, 0.0, 1.0])
-            from lmobj.compiler.geometry import rotation_between
-            R, _, _ = rotation_between(z, np.asarray(n.rotation, float))
+            R, _, _ = rotation_between(np.array([0.0, 0.0, 1.0]), np.asarray(n.rotation, float))
             place = Pose(R, np.asarray(n.rotation_point, float))
             self.say(f"LIER nvrep A ROBOT PAR {transform(place)} ;")
-            self.say(f"iret := fcorr(nvrep, {n.sensor}, {seuil}, {num(n.dis_max * RAD)}, {eps}, {count}, tabcapt, "
-                     "tabseuil, tabvap) ;")
+            self.say(f"iret := fcorr(nvrep, {n.sensor}, {seuil}, {num(n.dis_max * RAD)}, {num(n.eps)}, {tabs}) ;")
             self.say("DELIER nvrep ;")
-        elif not axis_aligned:
-            self.say(f"iret := fcorfv(ROBOT, {n.sensor}, {vect(n.direction)}, {seuil}, {dismax}, {eps}, {count}, "
-                     "tabcapt, tabseuil, tabvap) ;")
         elif n.kind == "point-plane":
-            if n.maintained:
-                self.say(f"iret := ctcptpl({n.sensor}, {seuil}, {dismax}, {count}, tabcapt, tabseuil, tabvap) ;")
+            if not aligned or n.sensor != k or (n.maintained and not thesis_eps):
+                self.say(f"iret := fcorfv(ROBOT, {n.sensor}, {axis}, {seuil}, {dismax}, {num(n.eps)}, {tabs}) ;")
+            elif n.maintained:
+                self.say(f"iret := ctcptpl({n.sensor}, {seuil}, {dismax}, {tabs}) ;")
             else:
-                self.say(f"iret := fcorf(ROBOT, {n.sensor}, V{'XYZ'[n.axis]}, {seuil}, {dismax}, {eps}) ;")
-        elif n.kind == "line-plane":
-            if n.maintained:
-                self.say(f"iret := ctctdrpl({seuil}, {dismax}, {n.irot}, {count}, tabcapt, tabseuil, tabvap) ;")
-            else:
-                i, j = IRS[n.irot]
-                self.say(f"iret := drtepl{i}{j}({transform(Pose.from_translation(n.rotation_frame))}, {seuil}, "
-                         f"{dismax}) ;")
+                self.say(f"iret := fcorf(ROBOT, {n.sensor}, V{'XYZ'[k]}, {seuil}, {dismax}, {num(n.eps)}) ;")
         else:
-            if n.maintained:
-                self.say(f"iret := ctctplpl({n.sensor}, {seuil}, {dismax}, {count}, tabcapt, tabseuil, tabvap) ;")
+            if not thesis_eps:
+                raise _Refuse(f"line and plane contacts use a margin of {D.EPS:g} N, not {n.eps:g}")
+            if n.sensor != k and aligned:
+                raise _Refuse(f"a contact along {'xyz'[k]} watched by sensor {n.sensor}")
+            if n.kind == "line-plane":
+                i, j = D.IRS[n.irot]
+                if not aligned or "xyz".index(i) != k:
+                    self.say(f"iret := drteplv({frame}, {n.sensor}, {axis}, {seuil}, {dismax}, {n.irot}, {tabs}) ;")
+                elif n.maintained:
+                    self.say(f"iret := ctctdrpl({frame}, {seuil}, {dismax}, {n.irot}, {tabs}) ;")
+                else:
+                    self.say(f"iret := drtepl{i}{j}({frame}, {seuil}, {dismax}) ;")
             else:
-                self.say(f"iret := contact{'xyz'[n.axis]}({transform(Pose.from_translation(n.rotation_frame))}, "
-                         f"{seuil}, {dismax}) ;")
+                turn = n.axis if n.axis is not None else k
+                if not aligned or turn != k:
+                    self.say(f"iret := contactv({frame}, {n.sensor}, {axis}, {seuil}, {dismax}, {tabs}) ;")
+                elif n.maintained:
+                    self.say(f"iret := ctctplpl({frame}, {n.sensor}, {seuil}, {dismax}, {tabs}) ;")
+                else:
+                    self.say(f"iret := contact{'xyz'[k]}({frame}, {seuil}, {dismax}) ;")
         self.check(n, f"contact {n.solved.residuals[0][0] if n.solved and n.solved.residuals else n.kind}")
 
     def n_Effort(self, n: ir.Effort) -> None:
@@ -281,28 +353,55 @@ class _Writer:
         self.check(n, "EFFORT")
 
     def n_BreakContact(self, n: ir.BreakContact) -> None:
-        self.settings(SPEED_FINE, "CARTESIEN")
+        self.settings(ir.SPEED_FINE, "CARTESIEN")
+        if n.maintained and n.eps != D.EPS:
+            raise _Refuse(f"sprctct makes its contacts again with a margin of {D.EPS:g} N, not {n.eps:g}")
+        count = self.tables(n.maintained)
+        self.say(f"iret := sprctct({vect(n.direction)}, {num(n.distance)}, {count}, tabcapt, tabseuil, tabvap) ;")
         if n.maintained:
-            count = self.tables(n.maintained)
-            self.say(f"iret := sprctct({vect(n.direction)}, {num(n.distance)}, {count}, tabcapt, tabseuil, tabvap) ;")
             self.check(n, "SUPPRIMER-C")
-        else:
-            self.say(f"DEPLACER ROBOT DE TRANSLAT({vect(n.direction)}, {num(n.distance)}) ;")
 
     def n_Correct(self, n: ir.Correct) -> None:
-        self.settings(SPEED_FINE, "CARTESIEN")
+        """The sequence of docs/ir.md: evaluate, no move if zero, back off, move, correct the model."""
+        direction, amplitude = ir.constant(n.direction), ir.constant(n.amplitude)
+        point = ir.constant(n.point) if n.point is not None else np.zeros(3)
+        known = isinstance(direction, np.ndarray) and amplitude is not None and not isinstance(amplitude, np.ndarray)
+        known = known and isinstance(point, np.ndarray)
+        if known and (float(np.linalg.norm(direction)) == 0 or amplitude == 0):
+            self.say("{ CORRIGER d'amplitude nulle : pas de mouvement }")
+            return
+        if known:
+            d, a, p = vect(direction), num(amplitude), vect(point)
+        else:  # evaluated before anything moves: the readings are those of now
+            d = self.var_scratch("dcorr", D.VEC)
+            a = self.var_scratch("acorr", D.REAL)
+            self.say(f"{d} := {self.expr(n.direction)} ;")
+            self.say(f"{a} := {self.expr(n.amplitude)} ;")
+            p = "VECT(0.000000, 0.000000, 0.000000)"
+            if n.point is not None:
+                p = self.var_scratch("pcorr", D.VEC)
+                self.say(f"{p} := {self.expr(n.point)} ;")
+            self.say(f"SI (NORME({d}) > 0.000000) ET ({a} <> 0.000000) ALORS")
+            self.indent += 1
+        self.settings(ir.SPEED_FINE, "CARTESIEN")
+        self.say(f"SI NORME(VECT(FX, FY, FZ)) > {num(n.back_off_above)} ALORS")
+        self.say(f"  DEPLACER ROBOT DE TRANSLAT(VECT(FX, FY, FZ), {num(n.back_off_mm)}) ;")
+        self.say("FINSI ;")
+        before = self.var_scratch("avant", D.FRAME) if n.corrects else None
+        if before:
+            self.say(f"{before} := ROBOT ;")
         if n.rotation:
-            if n.point is None:
-                self.say("LIER nvrep A ROBOT PAR IDENTITE ;")
-            elif isinstance(ir.constant(n.point), np.ndarray):
-                self.say(f"LIER nvrep A ROBOT PAR {transform(Pose.from_translation(ir.constant(n.point)))} ;")
-            else:
-                point = self.expr(n.point)
-                self.say(f"LIER nvrep A ROBOT PAR TRANSLAT({point}, NORME({point})) ;")
-            self.say(f"DEPLACER nvrep DE ROT({self.expr(n.direction)}, {self.expr(n.amplitude)}) ;")
+            self.say(f"LIER nvrep A ROBOT PAR TRANSLAT({p}, NORME({p})) ;")
+            self.say(f"DEPLACER nvrep DE ROT({d}, {a}) ;")
             self.say("DELIER nvrep ;")
         else:
-            self.say(f"DEPLACER ROBOT DE TRANSLAT({self.expr(n.direction)}, {self.expr(n.amplitude)}) ;")
+            self.say(f"DEPLACER ROBOT DE TRANSLAT({d}, {a}) ;")
+        for name in n.corrects:  # the fixed side is where the correction found it
+            f = self.solid(name)
+            self.say(f"{f} := ROBOT * (INVERSE({before}) * {f}) ;")
+        if not known:
+            self.indent -= 1
+            self.say("FINSI ;")
 
     def n_RuntimeSolve(self, n: ir.RuntimeSolve) -> None:
         self.diagnostics.append(Diagnostic(
@@ -313,29 +412,19 @@ class _Writer:
                  "target), or compile with --target ir for the simulator"))
 
     def n_Save(self, n: ir.Save) -> None:
-        self.saves += 1
-        for name, _, _ in self.program.solids:
-            if name != self.program.tool:
-                self.say(f"{self.frame(f'save{self.saves}_{name}')} := {self.frame(name)} ;")
-        self.last_save[n.path] = self.saves
+        self.say(f"SAUVER({string(n.path)}) ;" if n.path is not None else "SAUVER ;")
 
     def n_Restore(self, n: ir.Restore) -> None:
-        k = self.last_save.get(n.path)
-        if k is None:
-            self.say(f"CHARGER('{n.path}') ;")  # a model file of an earlier session (docs/lm.md)
-            return
-        for name, _, _ in self.program.solids:
-            if name != self.program.tool:
-                self.say(f"{self.frame(name)} := {self.frame(f'save{k}_{name}')} ;")
+        self.say(f"CHARGER({string(n.path)}) ;" if n.path is not None else "CHARGER ;")
 
     def n_WriteHistory(self, n: ir.WriteHistory) -> None:
-        self.say("{ FIN-GEO: fin de session }")
+        self.say("HISTORIQUE ;  { FIN-GEO : fin de session }")
 
     def n_Assign(self, n: ir.Assign) -> None:
         self.say(f"{self.var(n.var)} := {self.expr(n.value)} ;")
 
     def n_Verify(self, n: ir.Verify) -> None:
-        self.say(f"iret := {self.expr(n.test)} ;")
+        self.say(f"{self.var_scratch('vrf', D.BOOL)} := {self.expr(n.test)} ;")
 
     def n_While(self, n: ir.While) -> None:
         counter = self.names(f"nit{len(self.counters) + 1}")
@@ -344,11 +433,13 @@ class _Writer:
         self.say(f"{counter} := 0 ;")
         self.say(f"TANTQUE {cond} ET ({counter} < {n.max_iterations}) FAIRE")
         self.indent += 1
+        self.forget_settings()  # the body also starts where its last iteration left them
         self.say(f"{counter} := {counter} + 1 ;")
         self.nodes(n.body)
         self.indent -= 1
         self.say("FINFAIRE ;")
-        self.say(f"SI {cond} ALORS ECHEC({n.line or 0}, 'TANTQUE: {n.max_iterations} iterations') FINSI ;")
+        self.forget_settings()
+        self.say(f"SI {cond} ALORS ECHEC({n.line or 0}, {string(f'TANTQUE: {n.max_iterations} iterations')}) FINSI ;")
 
     def n_Cond(self, n: ir.Cond) -> None:
         depth = 0
@@ -360,22 +451,26 @@ class _Writer:
                 if k > 0:
                     depth += 1
             self.indent += 1
+            self.forget_settings()
             self.nodes(body)
             self.indent -= 1
         self.say("FINSI" + " FINSI" * depth + " ;")
+        self.forget_settings()
 
     # -- the whole program -----------------------------------------------------------------------
-    def write(self) -> str:
+    def write(self, world: str | None) -> str:
         for name, pose, _ in self.program.solids:
             if name != self.program.tool:
-                self.frame(name, pose)
+                self.solid(name)
         self.nodes(self.program.body)
         body, self.lines = self.lines, []
         p = self.program
         self.indent = 0
-        self.say(f"{{ LM program written by lmobjc from {p.name}.lmo, world {p.world or '(none)'} }}")
+        self.say(f"{{ LM program written by lmobjc from {p.name}.lmo }}")
         self.say("{ lengths in mm, angles in degrees; frames relative to STATION; ROBOT is the tool frame }")
         self.say(f"PROGRAMME {self.names('prog ' + p.name)} ;")
+        if world is not None:
+            self.say(f"MONDE {string(world)} ;")
         self.say("VAR")
         self.indent = 1
         self.say("iret : ENTIER ;")
@@ -383,16 +478,23 @@ class _Writer:
             self.say(f"{counter} : ENTIER ;")
         for key, kind in p.variables:
             self.say(f"{self.var(key)} : {_TYPES[kind]} ;")
+        for ident, typ in self.scratch.items():
+            self.say(f"{ident} : {typ} ;")
         self.say(f"tabcapt : TABLEAU [1..{self.max_table}] DE ENTIER ;")
         self.say(f"tabseuil : TABLEAU [1..{self.max_table}] DE REEL ;")
         self.say(f"tabvap : TABLEAU [1..{self.max_table}] DE VECTEUR ;")
-        frames = list(self.frames)
         self.say("nvrep : REPERE ;")
+        for ident, solid in self.objects.items():
+            self.say(f"{ident} : OBJET {string(solid)} ;")
+        frames = list(self.frames)
         for f in frames:
             self.say(f"{f} : REPERE ;")
         self.indent = 0
         self.say("DEBUT")
         self.indent = 1
+        starts = {name: pose for name, pose, _ in p.solids}
+        for ident, solid in self.objects.items():  # the model the program was compiled with
+            self.say(f"{ident} := REPERE({vect(starts[solid].t)}, {quat(starts[solid].quaternion())}) ;")
         for f in frames:
             pose = self.frames[f]
             if pose is not None:
@@ -402,15 +504,20 @@ class _Writer:
 
 
 _TYPES = {"number": "REEL", "boolean": "BOOLEEN", "vector": "VECTEUR"}
-#: VRFREL's entity kinds: a real face's normal is oriented, an AXE's direction too
-_KIND_NAMES = {("point", True): "sommet", ("point", False): "point", ("line", True): "arete",
-               ("line", False): "droite", ("axis", False): "axe", ("axis", True): "axe",
-               ("plane", True): "face", ("plane", False): "plan"}
+#: VRFREL's entity kinds (a real face's normal is oriented, an AXE's direction too)
+_KIND_NAMES = {(ir_kind, real): name for name, (ir_kind, real) in D.ENTITY_KINDS.items() if name != "repere"}
+_KIND_NAMES["axis", True] = "axe"
+_HANDLERS = {ir.MoveFrame: _Writer.n_MoveFrame, ir.MoveJoints: _Writer.n_MoveJoints, ir.Gripper: _Writer.n_Gripper,
+             ir.Bind: _Writer.n_Bind, ir.Unbind: _Writer.n_Unbind, ir.Contact: _Writer.n_Contact,
+             ir.Effort: _Writer.n_Effort, ir.BreakContact: _Writer.n_BreakContact, ir.Correct: _Writer.n_Correct,
+             ir.RuntimeSolve: _Writer.n_RuntimeSolve, ir.Save: _Writer.n_Save, ir.Restore: _Writer.n_Restore,
+             ir.WriteHistory: _Writer.n_WriteHistory, ir.Assign: _Writer.n_Assign, ir.Verify: _Writer.n_Verify,
+             ir.While: _Writer.n_While, ir.Cond: _Writer.n_Cond}
 
 
-def emit(program: ir.Program, out, *, emit_src: bool = False) -> list:
+def emit(program: ir.Program, out, *, emit_src: bool = False, out_dir=None) -> list:
     w = _Writer(program, emit_src)
-    text = w.write()
+    text = w.write(ir.world_reference(program, out_dir))
     if any(d.is_error for d in w.diagnostics):
         return w.diagnostics
     out.write(text)

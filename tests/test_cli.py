@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -122,7 +123,15 @@ def test_output_file_and_targets(tmp_path):
     r = run(str(ANNEXE), "-o", str(out))
     assert r.returncode == 0, r.stderr
     assert r.stderr == f"wrote {out} (lm)\n"
-    assert out.read_text(encoding="utf-8") == run(str(ANNEXE)).stdout
+    # the same program; the world it names is relative to where the output goes (stdout: the
+    # current folder), so that `lmobj run` finds it from there
+    written, printed = out.read_text(encoding="utf-8").splitlines(), run(str(ANNEXE)).stdout.splitlines()
+    monde = [i for i, line in enumerate(written) if line.startswith("MONDE ")]
+    assert monde == [3] and [i for i, line in enumerate(printed) if line.startswith("MONDE ")] == monde
+    assert written[:3] + written[4:] == printed[:3] + printed[4:]
+    world = ANNEXE.parent / "annexe-a.lmw"
+    assert written[3] == f"MONDE '{os.path.relpath(world, tmp_path)}' ;"
+    assert printed[3] == f"MONDE '{os.path.relpath(world, ROOT)}' ;"  # run() runs in the repository
     r = run(str(ANNEXE), "--target", "ir", "-o", str(tmp_path / "s.json"), "-q")
     assert (r.returncode, r.stderr) == (0, "")
     assert json.loads((tmp_path / "s.json").read_text(encoding="utf-8"))["format"] == "lmobj-ir/1"

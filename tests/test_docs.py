@@ -11,8 +11,8 @@ from lmobj.compiler.diagnostics import CODES
 from lmobj.compiler.pipeline import check_program, check_world, compile_program
 
 DOC = (ROOT / "docs" / "diagnostics.md").read_text(encoding="utf-8")
-SECTION = re.compile(r"^### ([EW]\d{3}) — (.+)$", re.M)
-BLOCK = re.compile(r"```(lmo|lmw)\n(.*?)```", re.S)
+SECTION = re.compile(r"^### ([EWL]\d{3}) — (.+)$", re.M)
+BLOCK = re.compile(r"```(lmo|lmw|lm)\n(.*?)```", re.S)
 
 
 def sections() -> dict[str, str]:
@@ -45,6 +45,10 @@ def run(kind: str, text: str, tmp_path, *, compile_: bool = False):
     path.write_text(text, encoding="utf-8")
     if kind == "lmw":
         return check_world(path)
+    if kind == "lm":  # an LM program: read and checked as `lmobj run` does
+        from lmobj.runtime.load import load
+
+        return load(path)
     world = None if "INIT-GEO" in text else world
     if compile_:
         return compile_program(path, world=world, target="lm")
@@ -67,7 +71,7 @@ def test_bad_and_fixed_examples(code, tmp_path):
 
 
 #: codes of the lower pass and the targets: their examples are compiled, not only checked
-LOWERING = {"E901", "E903", "E904", "W006"}
+LOWERING = {"E901", "E903", "E904", "E905", "W006"}
 LISP = re.compile(r"```lisp\n(.*?)```", re.S)
 
 

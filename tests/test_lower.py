@@ -124,13 +124,16 @@ def test_annexe_a_planner_contact_parameters_by_hand():
     # step 1: the tool on r1, so the cube's frame is r1 with the grasp undone
     R = rz(3) @ ry(-4) @ rx(2)
     c = np.array([26.0, 26, 28])
-    # step 2: P1 down onto B1 along V1 = (0 0 -1); approach stops 2 × INCERTITUDE short
+    # step 2: P1 down onto B1 along V1 = (0 0 -1), 4.5° off the tool's z: sought along +z instead, by the
+    # thesis's fcorf, since that stays within INCERTITUDE (2 mm × sin 4.5° < 1 mm); TR1 moves down along
+    # V1, the approach stops 2 × INCERTITUDE short of it along +z
     z1 = (c + R @ P1)[2]
     seek = tool(np.array([0.0, 0, -1]), R)
+    assert 4.0 < math.degrees(math.acos(seek[2])) < 5.0
     approach = ir["instructions"][[n["line"] for n in ir["instructions"]].index(9)]
     assert approach["node"] == "MoveFrame" and approach["speed"] == 0.2 and approach["mode"] == "CARTESIEN"
-    assert np.allclose(approach["relative"]["position"], seek * (z1 - 2.0), atol=1e-6)
-    expect(got[0], "point-plane", seek, "Fz", -15.0, 2 * 2.0)  # Fz, moving along +z of the tool
+    assert np.allclose(approach["relative"]["position"], seek * z1 - [0, 0, 2.0], atol=1e-6)
+    expect(got[0], "point-plane", [0, 0, 1], "Fz", -15.0, 2 * 2.0)  # Fz, moving along +z of the tool
     c = c - [0, 0, z1]
     # step 3: about the axis through P1 along V2 = (-1 0 0) until A1 (P2 → P1) is horizontal
     p1 = c + R @ P1
@@ -160,10 +163,14 @@ def test_annexe_a_planner_contact_parameters_by_hand():
     Q = rodrigues(a1, psi)
     R, c = Q @ R, p1 + Q @ (c - p1)
     assert c[2] == pytest.approx(20.0, abs=1e-6)
-    # step 5: along V3 = (-1 0 0) until A2 (vertical, through P2) is on the wall B2 (x = 0)
+    # step 5: along V3 = (-1 0 0) until A2 (vertical, through P2) is on the wall B2 (x = 0); V3 is 3.1° off
+    # the tool's -x, within INCERTITUDE over the way (6.3 mm × sin 3.1° < 1 mm): sought along -x
     x2 = (c + R @ P2)[0]
     seek = tool(np.array([-1.0, 0, 0]), R)
-    expect(got[3], "line-plane", seek, "Fx", 15.0, 2 * x2, irot=1, keep=[("Fz", -15.0)])  # on X, line Z
+    assert 3.0 < math.degrees(math.acos(-seek[0])) < 3.2
+    along = R @ FLIP @ np.array([-1.0, 0, 0])  # the tool's -x in the corner's frame
+    expect(got[3], "line-plane", [-1, 0, 0], "Fx", 15.0, 2 * x2 / abs(along[0]), irot=1,
+           keep=[("Fz", -15.0)])  # on X, line Z
     c = c - [x2, 0, 0]
     # step 6: about the vertical axis A2 through P2 until F2 (normal -x of the cube) faces B2
     p2 = c + R @ P2
@@ -187,7 +194,8 @@ def test_annexe_a_planner_contact_parameters_by_hand():
 def test_annexe_a_planner_lm_calls():
     lm = lm_of(ANNEXE / "planifie.lmo")
     calls = [line.strip().split("(")[0].replace("iret := ", "") for line in lm.splitlines() if "iret :=" in line]
-    assert calls == ["fcorfv", "fcorr", "fcorr", "fcorfv", "fcorr", "ctcptpl"]
+    # the translations are near tool axes: the thesis's functions; the imposed rotations need fcorr
+    assert calls == ["fcorf", "fcorr", "fcorr", "ctctdrpl", "fcorr", "ctcptpl"]
     assert lm.count("SI iret = 0 ALORS ECHEC(") == 6  # a check after every contact call
 
 
@@ -196,7 +204,9 @@ def test_simplified_version_contacts_use_the_thesis_functions():
     kinds = [(c["kind"], len(c["maintained"])) for c in contacts(ir)]
     assert kinds == [("plane-plane", 0), ("plane-plane", 1), ("point-plane", 2)]
     lm = lm_of(ANNEXE / "simplifie.lmo")
-    assert "iret := contactz(" in lm and "iret := ctctplpl(0, 15.000000," in lm
+    assert "iret := contactz(" in lm
+    # the maintained plane contact turns about the moving face's centroid, like the free one
+    assert "iret := ctctplpl(TRANSLAT(VECT(-0.707107, 0.000000, 0.707107), 28.284271), 0, 15.000000," in lm
     assert "iret := ctcptpl(1, -15.000000," in lm
     d = contacts(ir)[0]  # step D: the rotation frame is the tool origin projected on F1
     assert np.allclose(d["rotation_frame"], [0, 0, 40], atol=1e-6)
@@ -253,8 +263,9 @@ def test_section_3_2_frame_and_transformation(tmp_path):
 
 def test_section_3_2_joint_coordinates(tmp_path):
     path = write(tmp_path, LOW_WORLD, "(REALISER-S (10 20 95 -5 65 30))\n")
-    assert body_lines(lm_of(path)) == [f"DEPLACER-AXE {i} A {v:.6f} ;" for i, v in
-                                       enumerate([10, 20, 95, -5, 65, 30], start=1)]
+    # all axes at once (the IR's joint move), not §3.2's DEPLACER-AXE one axis after the other
+    assert body_lines(lm_of(path)) == ["DEPLACER-AXES A 10.000000, 20.000000, 95.000000, -5.000000, 65.000000, "
+                                       "30.000000 ;"]
 
 
 def test_frame_and_transformation_moves_the_frame_in_its_own_axes(tmp_path):
@@ -294,7 +305,18 @@ def test_chamfer_loop_keeps_its_structure_with_run_time_verify_and_sensor_correc
     assert again["node"] == "MoveFrame" and again["target"] is not None and again["guards"]
     lm = lm_of(EXAMPLES / "goujon" / "goujon.lmo")
     assert "TANTQUE (NON (VRFREL(" in lm
-    assert "DEPLACER ROBOT DE TRANSLAT(VECT(FX, FY, 0.000000), (var_i / 2.000000)) ;" in lm
+    # the correction: evaluated first, then (when it moves) the contact left, the move, and the plate's
+    # model moved with it; the targets on the plate follow it
+    body = [line.strip() for line in lm.splitlines()]
+    i = body.index("dcorr := VECT(FX, FY, 0.000000) ;")
+    assert body[i:i + 12] == [
+        "dcorr := VECT(FX, FY, 0.000000) ;", "acorr := (var_i / 2.000000) ;",
+        "SI (NORME(dcorr) > 0.000000) ET (acorr <> 0.000000) ALORS", "VITESSE(0.050000) ;", "MODE CARTESIEN ;",
+        "SI NORME(VECT(FX, FY, FZ)) > 2.000000 ALORS", "DEPLACER ROBOT DE TRANSLAT(VECT(FX, FY, FZ), 0.400000) ;",
+        "FINSI ;", "avant := ROBOT ;", "DEPLACER ROBOT DE TRANSLAT(dcorr, acorr) ;",
+        "plaque := ROBOT * (INVERSE(avant) * plaque) ;", "FINSI ;"]
+    assert correct["corrects"] == ["plaque"] and again["anchor"] == "plaque" and push["anchor"] == "plaque"
+    assert "iret := dplgarde(ROBOT, plaque * TRANSLAT(" in lm
     # the model after the loop is its post-condition: the peg inserted
     peg = ir["final_model"]["goujon"]["position"]
     assert np.allclose(peg, [450, 100, 35], atol=1e-6)

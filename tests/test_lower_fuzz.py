@@ -104,7 +104,7 @@ def replay(ir: dict) -> dict | None:
         if n["transform_world"] is None:
             return None
         T = np.array(n["transform_world"])
-        for name in n["mover"]:
+        for name in n["mover"] + n.get("corrects", []):  # a correction moves its fixed side's model too
             state[name] = T @ state[name]
         for name, pose in (n["model_after"] or {}).items():
             assert np.allclose(state[name], _matrix(pose), atol=1e-6), (n["line"], n["node"], name)

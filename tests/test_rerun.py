@@ -22,7 +22,7 @@ def record(program, out, **options):
     from lmobj.runtime.record import Recorder
 
     r = compile_program(program, target=None)
-    recorder = Recorder(r.ir, r.world, path=out)
+    recorder = Recorder(r.ir.name, r.world, path=out)
     return execute(r.ir, r.world, Options(**options), model_dir=out.parent, recorder=recorder)
 
 

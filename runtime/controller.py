@@ -1,0 +1,382 @@
+"""The simulated robot controller: what a program — the IR (:mod:`.executor`) or an LM text
+(:mod:`.lm_exec`) — commands, and the only thing that touches the cell.
+
+``Controller(world, client, options)`` builds the cell (:mod:`.sim`) with the non-robot solids at their
+*true* poses (the world's, displaced by ``options.uncertainty`` with ``options.seed``, see
+:func:`true_poses`) and puts the arm in its start configuration. It offers the controller's
+instructions, the same for both programs:
+
+- :meth:`Controller.move` — ``DEPLACER``: a transfer timed by toppra through VIA poses (LIBRE: joint
+  interpolation, CARTESIEN: the straight line), or, at fine speed (``VITESSE ≤ SPEED_FINE``) in
+  CARTESIEN mode, small servo steps of ``FINE_MOVE_MM`` (thesis §2.3.3: fine motions at minimal speed);
+  :meth:`Controller.move_joints` — ``DEPLACER-AXES``;
+- :meth:`Controller.guarded` — a guarded move (``dplgarde``): servo steps of ``FINE_STEP_MM`` until a
+  watched sensor passes its threshold;
+- :meth:`Controller.gripper`, :meth:`Controller.attach`, :meth:`Controller.detach` — the fingers and the
+  rigid grasp (thesis §4.1.1) or assembly welds;
+- :meth:`Controller.sense` — one control step's wrist reading (``SETTLE`` physics steps, 10 ms), read
+  after every servo step and every 10 ms of a transfer; the contact primitives (:mod:`.primitives`) are
+  built on :meth:`Controller.servo` and it.
+
+A force above ``FORCE_LIMIT`` on the wrist, an unreachable target or a failed primitive raises
+:class:`RunFailure`; the :class:`Report` (per-instruction records, the force trace, final poses) is the
+controller's, complete up to the failure.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat
+from lmobj.compiler.ir import SPEED_FINE  # a Cartesian move this slow or slower is a fine motion
+
+from .arm import Arm, Unreachable
+from .motion import ACCELERATION, joint_path, pose_steps, slerp_poses, time_path
+from .sim import TIME_STEP, SimWorld
+
+SETTLE = 5  # physics steps after each servo step: one control step of 10 ms
+FINE_STEP_MM = 0.2  # guarded moves (0.2 mm per 10 ms: 20 mm/s)
+FINE_STEP_DEG = 0.5
+FINE_MOVE_MM = 0.1  # fine-speed Cartesian moves (CORRIGER, SUPPRIMER-C, backing off a contact)
+GRIPPER_STEPS = 150  # 0.3 s to open or close
+FORCE_LIMIT = 250.0  # N
+
+
+@dataclass
+class Options:
+    uncertainty: tuple[float, float] = (0.0, 0.0)  # mm, degrees
+    seed: int = 0
+    noise: float = 0.0  # N (and N·m / 10): standard deviation of the sensor noise
+    acceleration: float = ACCELERATION
+    gui: bool = False
+    displace: tuple = ()  # (solid, (dx, dy, dz) mm): move a solid's true pose on top of the uncertainty
+
+
+class OptionError(ValueError):
+    """An option names something the world does not have (``--displace nowhere=…``)."""
+
+
+class RunFailure(Exception):
+    """The program stops (thesis §4.4): a primitive failed, a target was out of reach, the wrist was
+    overloaded. ``where`` is what was running: an IR node or an LM statement (anything with ``span``)."""
+
+    def __init__(self, message: str, where=None):
+        super().__init__(message)
+        self.message, self.where = message, where
+        self.recorded = False  # the failing instruction's report entry says so already
+
+    @property
+    def node(self):
+        return self.where
+
+
+class ContactFailure(RunFailure):
+    """A contact function did not make its contact (thesis §4.3.1: within dis-max, or its moment did
+    not vanish). The IR stops the program; an LM contact function returns 0 instead."""
+
+
+@dataclass
+class InstrRecord:
+    line: int | None
+    instr: str
+    node: str
+    outcome: str = "ok"
+    duration_s: float = 0.0
+    peak_force: float = 0.0
+    detail: dict = field(default_factory=dict)
+    source_line: int | None = None  # the LM-OBJ line an LM statement comes from, when known
+
+
+@dataclass
+class Report:
+    program: str
+    status: str = "ok"
+    failure: dict | None = None
+    instructions: list = field(default_factory=list)
+    model_final: dict = field(default_factory=dict)
+    true_final: dict = field(default_factory=dict)
+    true_start: dict = field(default_factory=dict)
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    history: list = field(default_factory=list)
+    trace: list = field(default_factory=list)  # (sim time, line, Fx … Mz) per control step
+    input: str = "lmo"  # what ran: lmo (compiled now), ir (an IR file) or lm (an LM file)
+
+    def to_json(self, *, with_trace: bool = False) -> dict:
+        def entry(r: InstrRecord) -> dict:
+            out = {"line": r.line, "instr": r.instr, "node": r.node, "outcome": r.outcome,
+                   "duration_s": round(r.duration_s, 6), "peak_force": round(r.peak_force, 6)}
+            if r.source_line is not None:
+                out["source_line"] = r.source_line
+            if r.detail:
+                out["detail"] = r.detail
+            return out
+
+        out = {"format": "lmobj-run/1", "program": self.program, "input": self.input, "status": self.status,
+               "failure": self.failure, "sim_time_s": round(self.sim_time_s, 6),
+               "wall_time_s": round(self.wall_time_s, 3),
+               "instructions": [entry(r) for r in self.instructions],
+               "model_final": self.model_final, "true_final": self.true_final, "true_start": self.true_start,
+               "history": self.history}
+        if with_trace:
+            out["trace"] = self.trace
+        return out
+
+
+def pose_json(p: Pose | None) -> dict | None:
+    if p is None:
+        return None
+    return {"position": [round(float(v), 6) for v in p.t], "quaternion": [round(float(v), 8) for v in p.quaternion()]}
+
+
+def displaced(pose: Pose, rng: np.random.Generator, pos_mm: float, ang_deg: float) -> Pose:
+    """``pose`` moved by at most ``pos_mm`` in the horizontal plane and turned by at most ``ang_deg``
+    about the vertical through its origin (solids stand on their supports: their uncertainty is in the
+    support's plane)."""
+    phi = rng.uniform(0.0, 2.0 * math.pi)
+    r = rng.uniform(0.0, pos_mm)
+    angle = math.radians(rng.uniform(-ang_deg, ang_deg))
+    R = axis_angle_to_matrix([0.0, 0.0, 1.0], angle)
+    return Pose(R @ pose.R, pose.t + np.array([r * math.cos(phi), r * math.sin(phi), 0.0]))
+
+
+def true_poses(world, options: Options, rng: np.random.Generator) -> dict[str, Pose]:
+    """Where the non-robot solids really are: the world's poses, displaced (in the world's order, so
+    that a seed always gives the same cell), then moved by ``options.displace``."""
+    pos_mm, ang_deg = options.uncertainty
+    tool = world.robot.tool
+    out = {s.name: (displaced(s.pose, rng, pos_mm, ang_deg) if (pos_mm or ang_deg) else s.pose)
+           for s in world.solids if s is not tool}
+    for name, d in options.displace:
+        if name not in out:
+            raise OptionError(f"no solid `{name}` to displace (solids: {', '.join(sorted(out))})")
+        p0 = out[name]
+        out[name] = Pose(p0.R, p0.t + np.asarray(d, float))
+    return out
+
+
+def passed(value: float, threshold: float, eps: float = 0.0) -> bool:
+    """A contact is made (thesis §4.3.1 CORF): the reading has the threshold's sign and
+    ``|value| ≥ |seuil ± eps|``."""
+    s = threshold + eps if threshold > 0 else threshold - eps
+    return value * threshold > 0 and abs(value) >= abs(s)
+
+
+class Controller:
+    def __init__(self, world, client: int, options: Options, *, recorder=None, program_name: str = "program"):
+        from lmobj.compiler.kinematics import initial_configuration
+
+        self.world, self.options = world, options
+        self.recorder = recorder  # runtime.record.Recorder or None
+        self.rng = np.random.default_rng(options.seed)
+        self.tool_name = world.robot.tool.name
+        self.true_start = true_poses(world, options, self.rng)
+        self.sim = SimWorld(world, client, self.true_start)
+        self.arm = Arm(world.robot)
+        q0 = self.arm.from_program(initial_configuration(world))
+        self.sim.reset_joints(q0)
+        self.q_cmd = q0
+        self.tool_cmd = self.arm.fk(q0)
+        self.report = Report(program_name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
+        self.record: InstrRecord | None = None
+        self.current = None  # the instruction running (for failures)
+        self.wrench = np.zeros(6)
+        self.listeners: list = []  # callables(tool2world) told the measured tool pose at every reading
+        self.sim.step(50)  # let the solids settle on their supports
+
+    def start(self, features=()) -> None:
+        """The first reading (and the recording's static scene)."""
+        if self.recorder is not None:
+            self.recorder.start(self, features)
+        self.sense()
+
+    def failure(self, message: str) -> RunFailure:
+        return RunFailure(message, self.current)
+
+    def contact_failure(self, message: str) -> ContactFailure:
+        return ContactFailure(message, self.current)
+
+    # -- sensing and servoing ----------------------------------------------------------------------
+    def measured_tool(self) -> Pose:
+        return concat(self.world.robot.tcp2link, self.sim.link_pose())
+
+    def sense(self) -> np.ndarray:
+        """One control step's reading: the wrench on the mover (plus noise), logged; the listeners
+        follow the measured tool; a force above ``FORCE_LIMIT`` stops the program."""
+        tool = self.measured_tool()
+        for listener in self.listeners:
+            listener(tool)
+        w = self.sim.wrench(tool)
+        if self.options.noise:
+            w = w + self.rng.normal(0.0, self.options.noise, 6) * np.array([1, 1, 1, 0.1, 0.1, 0.1])
+        self.wrench = w
+        force = float(np.linalg.norm(w[:3]))
+        rec = self.record
+        if rec is not None:
+            rec.peak_force = max(rec.peak_force, force)
+        self.report.trace.append((round(self.sim.time, 6), rec.line if rec else None,
+                                  *[round(float(v), 6) for v in w]))
+        if self.recorder is not None:
+            self.recorder.step(self)
+        if force > FORCE_LIMIT:
+            raise self.failure(f"the wrist sensor read {force:.0f} N, above the {FORCE_LIMIT:.0f} N limit "
+                               "(an unexpected collision?)")
+        return w
+
+    def servo(self, tool_target: Pose) -> np.ndarray:
+        """Command the tool to ``tool_target`` (a small step), let it settle for one control step, sense."""
+        try:
+            q = self.arm.ik(tool_target, self.q_cmd)
+        except Unreachable as e:
+            raise self.failure(str(e)) from None
+        self.q_cmd, self.tool_cmd = q, tool_target
+        self.sim.command(q)
+        self.sim.step(SETTLE)
+        return self.sense()
+
+    def transfer(self, targets: list[Pose] | None, mode: str, speed: float, q_goal=None) -> None:
+        """A timed move through ``targets`` (tool poses; the last is the goal), or to joints ``q_goal``;
+        the sensor is read every control step on the way."""
+        if q_goal is not None:
+            waypoints = [self.q_cmd, q_goal]
+        else:
+            try:
+                waypoints = joint_path(self.arm, self.q_cmd, self.tool_cmd, targets, mode)
+            except Unreachable as e:
+                raise self.failure(str(e)) from None
+        v = self.arm.velocity * speed
+        a = np.full(self.arm.dof, self.options.acceleration * speed)
+        qs, qds = time_path(waypoints, v, a, TIME_STEP)
+        for i, (q, qd) in enumerate(zip(qs, qds), start=1):
+            self.sim.command(q, qd)
+            self.sim.step(1)
+            if i % SETTLE == 0:
+                self.sense()
+        self.q_cmd = np.asarray(waypoints[-1], float)
+        self.tool_cmd = targets[-1] if q_goal is None else self.arm.fk(self.q_cmd)
+        self.sim.command(self.q_cmd)
+        for _ in range(2):  # let it come to rest
+            self.sim.step(SETTLE)
+            self.sense()
+
+    def fine_path(self, target: Pose, stop=None, step_mm: float = FINE_STEP_MM, step_deg: float = FINE_STEP_DEG):
+        """Go to ``target`` in small steps; ``stop(wrench)`` true ends the move early (returns True)."""
+        n = pose_steps(self.tool_cmd, target, step_mm, step_deg)
+        for pose in slerp_poses(self.tool_cmd, target, n):
+            w = self.servo(pose)
+            if stop is not None and stop(w):
+                return True
+        return False
+
+    # -- the controller's instructions -----------------------------------------------------------------
+    def move(self, targets: list[Pose], mode: str, speed: float) -> None:
+        """DEPLACER to ``targets`` (VIA poses, then the goal; tool poses in the world)."""
+        if mode == "CARTESIEN" and speed <= SPEED_FINE + 1e-12:
+            for target in targets:
+                self.fine_path(target, step_mm=FINE_MOVE_MM)
+            return
+        self.transfer(targets, mode, speed)
+
+    def move_joints(self, values, speed: float) -> None:
+        """DEPLACER-AXES: every arm joint to ``values`` (degrees, mm for prismatic joints) at once."""
+        self.transfer(None, "LIBRE", speed, q_goal=self.arm.from_program(values))
+
+    def guarded(self, targets: list[Pose], guards) -> list[int] | None:
+        """A guarded move through ``targets``: stop as soon as one of ``guards`` ((sensor, threshold),
+        signed) passes. A guard whose contact is already made when the move starts is armed once its
+        reading has fallen back below the threshold. The indices of the guards past their threshold
+        when it stopped, or None when the move completed."""
+        armed = [not passed(self.wrench[s], t) for s, t in guards]
+
+        def stop(w):
+            fired = False
+            for i, (s, t) in enumerate(guards):
+                past = passed(w[s], t)
+                fired = fired or (past and armed[i])
+                armed[i] = armed[i] or not past
+            return fired
+        for target in targets:
+            if self.fine_path(target, stop):
+                return [i for i, (s, t) in enumerate(guards) if passed(self.wrench[s], t)]
+        return None
+
+    def gripper(self, close: bool) -> None:
+        self.sim.fingers(close)
+        for _ in range(GRIPPER_STEPS // SETTLE):
+            self.sim.step(SETTLE)
+            self.sense()
+
+    def attach(self, obj: str, to: str | None) -> None:
+        """Weld ``obj`` at its current pose to the gripper (``to`` None: a grasp) or to solid ``to``."""
+        self.sim.attach(obj, to)
+
+    def detach(self, obj: str) -> None:
+        self.sim.detach(obj)
+
+    # -- instructions in the report --------------------------------------------------------------------
+    def begin(self, line: int | None, instr: str, kind: str, where, *, source_line: int | None = None,
+              text: str = "", threshold=None, ghosts=None) -> InstrRecord:
+        """Open the report entry of an instruction that acts on the cell."""
+        self.current = where
+        rec = InstrRecord(line, instr, kind, source_line=source_line)
+        self.record = rec
+        self.report.instructions.append(rec)
+        rec._t0 = self.sim.time  # type: ignore[attr-defined]
+        if self.recorder is not None:
+            self.recorder.begin(self, rec, text, threshold, ghosts or {})
+        return rec
+
+    def end(self, rec: InstrRecord, text: str = "", failure: str | None = None) -> None:
+        rec.duration_s = self.sim.time - rec._t0  # type: ignore[attr-defined]
+        if self.recorder is not None:
+            self.recorder.end(self, rec, text, failure)
+
+    def ghost(self, ghosts: dict) -> None:
+        """Targets known only at run time, for the recording (name -> pose)."""
+        if self.recorder is not None:
+            self.recorder.target(self, ghosts)
+
+    def settle(self) -> None:
+        """At the end: let what was released settle; the listeners see the final tool pose."""
+        self.sim.step(100)
+        tool = self.measured_tool()
+        for listener in self.listeners:
+            listener(tool)
+
+    def finish(self, model_final: dict, history: list, started: float) -> Report:
+        """The final poses in the report; the recording's end (after :meth:`settle`)."""
+        import time
+
+        self.report.sim_time_s = self.sim.time
+        self.report.wall_time_s = time.perf_counter() - started
+        self.report.model_final = model_final
+        self.report.true_final = {n: pose_json(self.sim.solid_pose(n)) for n in sorted(self.sim.bodies)}
+        self.report.true_final[self.tool_name] = pose_json(self.measured_tool())
+        self.report.history = history
+        if self.recorder is not None:
+            self.recorder.finish(self, self.report)
+        return self.report
+
+    def fail(self, f: RunFailure) -> None:
+        """Record a failure in the report (the failing instruction's entry, its location)."""
+        self.report.status = "failed"
+        where = f.where
+        span = getattr(where, "span", None)
+        line = col = None
+        file = None
+        if span is not None:
+            line, col = span.file.line_col(span.start)
+            file = span.file.name
+        self.report.failure = {"message": f.message, "line": line, "column": col,
+                               "instr": getattr(where, "instr", None), "file": file}
+        source_line = getattr(where, "source_line", None)
+        if source_line is not None:
+            self.report.failure["source_line"] = source_line
+        if not f.recorded and where is not None:  # e.g. a TANTQUE over its bound: the loop's own entry
+            rec = self.begin(line, getattr(where, "instr", "?"), type(where).__name__, where,
+                             text=getattr(where, "instr", ""))
+            rec.outcome = "failed"
+            self.end(rec, getattr(where, "instr", ""), f.message)

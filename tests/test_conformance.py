@@ -1,0 +1,121 @@
+"""What is compiled is what runs: the LM a program compiles to and its IR, each run from its file on the
+same seed and uncertainty, end the same way — the same outcome, failing at the same source line, and the
+true poses of every solid and of the tool within 0.2 mm and 0.2° (docs/lm.md).
+
+A representative set runs in the default suite; ``-m slow`` runs every example on several seeds, the
+programs of ``tests/conformance/`` (a turned and tilted corner, a box that is not a cube, a turned plate
+under the chamfer loop, EFFORT, SUPPRIMER-C, loops and conditions with corrections) and random programs.
+``benchmarks/conformance.py`` measures the agreement on all examples × 20 seeds."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, ROOT
+from lmobj.compiler.pipeline import compile_program
+from lmobj.runtime.executor import Options
+from lmobj.runtime.load import load
+from lmobj.runtime.run import execute_loaded
+
+HERE = ROOT / "tests" / "conformance"
+POS_MM, ANG_DEG = 0.2, 0.2
+
+
+def pose_error(a: dict, b: dict) -> tuple[float, float]:
+    """(mm, degrees) between two report poses."""
+    dist = float(np.linalg.norm(np.subtract(a["position"], b["position"])))
+    qa, qb = np.array(a["quaternion"], float), np.array(b["quaternion"], float)
+    c = min(1.0, abs(float(np.dot(qa / np.linalg.norm(qa), qb / np.linalg.norm(qb)))))
+    return dist, math.degrees(2.0 * math.atan2(math.sqrt(max(0.0, 1.0 - c * c)), c))
+
+
+def run_both(program: Path, tmp_path: Path, *, world: Path | None = None, **options):
+    """Compile ``program`` to LM and to IR JSON files, run each from its file; the two reports."""
+    reports = {}
+    for target, suffix in (("ir", ".json"), ("lm", ".lm")):
+        r = compile_program(program, target=target, world=world, emit_src=True, out_dir=tmp_path)
+        assert r.ok, [(d.code, d.message) for d in r.diagnostics]
+        path = tmp_path / (program.stem + suffix)
+        path.write_text(r.output, encoding="utf-8")
+        loaded = load(path)
+        assert loaded.ok, ([(d.code, d.message) for d in loaded.diagnostics], loaded.error)
+        model_dir = tmp_path / target
+        model_dir.mkdir(exist_ok=True)
+        reports[target] = execute_loaded(loaded, Options(**options), model_dir=model_dir)
+    return reports["ir"], reports["lm"]
+
+
+def assert_conform(ir, lm) -> None:
+    assert (ir.status, ir.input, lm.input) == (lm.status, "ir", "lm"), (ir.failure, lm.failure)
+    if ir.status != "ok":  # the same source line: the IR node's, the LM's ECHEC (or its --emit-src mark)
+        assert ir.failure["line"] == lm.failure.get("source_line"), (ir.failure, lm.failure)
+    assert set(ir.true_final) == set(lm.true_final)
+    for name, pose in ir.true_final.items():
+        dist, ang = pose_error(pose, lm.true_final[name])
+        assert dist <= POS_MM and ang <= ANG_DEG, (name, dist, ang)
+
+
+REPRESENTATIVE = [
+    (EXAMPLES / "goujon" / "goujon.lmo", 0),  # the chamfer loop: TANTQUE, COND, CORRIGER, guards
+    (EXAMPLES / "annexe-a" / "planifie.lmo", 1),  # SUIVANT translations and rotations, MAINTENIR
+    (HERE / "simplifie-incline.lmo", 0),  # a corner turned 35° and tilted 6°
+    (HERE / "effort-supprimer.lmo", 1),  # EFFORT, SUPPRIMER-C, corrections in a loop and a COND, models
+]
+
+
+@pytest.mark.parametrize("program,seed", REPRESENTATIVE, ids=lambda p: getattr(p, "stem", str(p)))
+def test_lm_and_ir_end_the_same(program, seed, tmp_path):
+    ir, lm = run_both(program, tmp_path, uncertainty=(1.0, 1.0), seed=seed)
+    assert ir.status == "ok", ir.failure
+    assert_conform(ir, lm)
+
+
+def test_goujon_lm_loop_converges_under_uncertainty_as_the_ir_does(tmp_path):
+    """The peg lands on the chamfer (seed 2): the LM corrects the plate's frame and the targets on it,
+    so its loop converges, with the IR's corrections."""
+    ir, lm = run_both(EXAMPLES / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=2)
+    assert ir.status == lm.status == "ok", (ir.failure, lm.failure)
+    corrections = [r for r in ir.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
+    assert corrections
+    lm_moves = [r for r in lm.instructions if r.instr == "DEPLACER" and r.source_line == corrections[0].line]
+    assert lm_moves, "the LM's correction moves carry the CORRIGER's source line"
+    assert_conform(ir, lm)
+
+
+def test_a_failure_stops_both_at_the_same_line(tmp_path):
+    """The corner 20 mm lower than the model: the first contact (line 8) finds nothing in both."""
+    ir, lm = run_both(EXAMPLES / "annexe-a" / "simplifie.lmo", tmp_path, displace=(("coin", (0.0, 0.0, -20.0)),))
+    assert ir.status == "failed" and ir.failure["line"] == 8
+    assert "no contact within dis-max" in lm.failure["message"] and lm.failure["instr"] == "ECHEC"
+    assert_conform(ir, lm)
+
+
+ALL = [(p, s) for p in sorted(EXAMPLES.glob("*/*.lmo")) for s in (0, 1, 2)] + \
+      [(p, s) for p in sorted(HERE.glob("*.lmo")) for s in (0, 1, 2)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("program,seed", ALL, ids=lambda p: getattr(p, "stem", str(p)))
+def test_every_program_conforms(program, seed, tmp_path):
+    ir, lm = run_both(program, tmp_path, uncertainty=(1.0, 1.0), seed=seed)
+    assert_conform(ir, lm)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(12))
+def test_random_programs_conform_or_are_refused(seed, tmp_path):
+    """Whatever the IR runs, the LM runs the same way — or the compiler refused to write it (E901)."""
+    from test_lower_fuzz import WORLD, program
+
+    path = tmp_path / "p.lmo"
+    path.write_text(f'(INIT-GEO "{WORLD}")\n' + program(seed), encoding="utf-8")
+    r = compile_program(path, target="lm")
+    if not r.ok:
+        assert {d.code for d in r.diagnostics if d.is_error} <= {"E901", "E903"}, r.diagnostics
+        pytest.skip("the LM target refuses this one")
+    ir, lm = run_both(path, tmp_path, uncertainty=(1.0, 1.0), seed=seed)
+    assert_conform(ir, lm)
