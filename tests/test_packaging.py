@@ -4,8 +4,10 @@ virtual environment with only that wheel installed checks an example from outsid
 from __future__ import annotations
 
 import re
+import site
 import subprocess
 import sys
+import sysconfig
 import venv
 import zipfile
 from pathlib import Path
@@ -38,21 +40,76 @@ def test_wheel_contents(wheel):
     assert "lmobjc = lmobj.compiler.cli:lmobjc_main" in text and "lmobj = lmobj.compiler.cli:lmobj_main" in text
 
 
+def _site_dirs() -> list[str]:
+    """The folders the interpreter running the tests imports its installed packages from: its own
+    site-packages (a venv's, or the global one), the base interpreter's when a venv includes it, the
+    user's site-packages when it is enabled."""
+    dirs = [*site.getsitepackages(), sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]]
+    if site.ENABLE_USER_SITE:
+        dirs.append(site.getusersitepackages())
+    return [d for d in dict.fromkeys(dirs) if Path(d).is_dir()]
+
+
+#: Run at start-up of the nested venv (a `.pth` file's `import` line): adds the folders above to its
+#: `sys.path` after its own site-packages, with the `.pth` files they hold (pin's `cmeel.pth` puts
+#: Pinocchio on the path), except those of an `lmobj` installed there (an editable install would make
+#: the checkout importable and hide a module missing from the wheel).
+_DEPS_MODULE = """\
+import os, sys
+
+def _add(dirs):
+    for d in dirs:
+        if d in sys.path:
+            continue
+        sys.path.append(d)
+        for name in sorted(os.listdir(d)):
+            if not name.endswith(".pth") or name.startswith(("__editable__.lmobj-", "lmobj")):
+                continue
+            with open(os.path.join(d, name), encoding="utf-8") as f:
+                for line in f:
+                    line = line.rstrip()
+                    if line.startswith(("import ", "import\\t")):
+                        exec(line)
+                    elif line and not line.startswith("#"):
+                        p = os.path.join(d, line)
+                        if os.path.exists(p) and p not in sys.path:
+                            sys.path.append(p)
+
+_add(%r)
+"""
+
+
+def _venv_seeing_our_dependencies(env_dir: Path) -> Path:
+    """A new venv (no system site-packages) that imports the dependencies installed for the interpreter
+    running the tests, whether that is a venv or a global install, so that nothing is downloaded; its
+    `python`."""
+    venv.EnvBuilder(system_site_packages=False, with_pip=True).create(env_dir)
+    py = env_dir / ("Scripts" if sys.platform == "win32" else "bin") / "python"
+    purelib = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                             capture_output=True, text=True, timeout=60, check=True).stdout.strip()
+    (Path(purelib) / "_lmobj_test_deps.py").write_text(_DEPS_MODULE % (_site_dirs(),), encoding="utf-8")
+    (Path(purelib) / "_lmobj_test_deps.pth").write_text("import _lmobj_test_deps\n", encoding="utf-8")
+    return py
+
+
 def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     # The venv sees the dependencies already installed here, so the test needs no download, but the
-    # lmobj it imports must be the wheel's (checked below).
-    venv.EnvBuilder(system_site_packages=True, with_pip=True).create(env_dir)
-    bindir = env_dir / ("Scripts" if sys.platform == "win32" else "bin")
-    py = bindir / "python"
+    # lmobj it imports must be the wheel's, every module of it (checked below).
+    py = _venv_seeing_our_dependencies(env_dir)
+    bindir = py.parent
     r = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     outside = tmp_path / "elsewhere"
     outside.mkdir()
-    r = subprocess.run([str(py), "-c", "import lmobj.compiler, lmobj.grammar; print(lmobj.compiler.__file__)"],
-                       capture_output=True, text=True, cwd=outside, timeout=120)
-    assert str(env_dir) in r.stdout, r.stdout + r.stderr
+    imports = ("import sys, lark, pinocchio, pybullet, rerun, toppra, yourdfpy\n"
+               "import lmobj.compiler.cli, lmobj.grammar, lmobj.runtime.cli, lmobj.targets\n"
+               "print(*lmobj.__path__, *(m.__file__ for n, m in sys.modules.items() if n.startswith('lmobj.')))\n")
+    r = subprocess.run([str(py), "-c", imports], capture_output=True, text=True, cwd=outside, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    paths = r.stdout.split()
+    assert len(paths) > 5 and all(p.startswith(str(env_dir)) for p in paths), r.stdout + r.stderr
     example = EXAMPLES / "annexe-a" / "planifie.lmo"
     r = subprocess.run([str(bindir / "lmobjc"), "--check", str(example)], capture_output=True, text=True,
                        cwd=outside, timeout=120)
