@@ -133,3 +133,18 @@ def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     assert "ran to its end" in r.stdout and "bloc: (" in r.stdout
     r = subprocess.run([str(bindir / "lmobj"), "--version"], capture_output=True, text=True, cwd=outside, timeout=60)
     assert r.returncode == 0 and r.stdout.startswith("lmobj 0.1.0")
+
+
+def test_ci_runs_the_readme_test_command_inside_a_new_venv():
+    """`.ci/run` makes a virtual environment on the clean checkout and runs the README's test command,
+    verbatim, inside it (not in the machine's global interpreter)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    test_cmd = re.findall(r"```sh\n(.*?)\n```", readme, re.S)[1]
+    assert test_cmd == "pip install -e '.[test]' && python -m pytest"
+    lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()]
+    code = [line for line in lines if line and not line.startswith("#")]
+    assert code.count(test_cmd) == 1
+    at = code.index(test_cmd)
+    made = next(i for i, line in enumerate(code) if " -m venv " in line)
+    activated = next(i for i, line in enumerate(code) if re.match(r"(\.|source) .*/bin/activate", line))
+    assert made < activated < at
