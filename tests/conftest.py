@@ -1,4 +1,5 @@
-"""Shared test setup: the examples and the `--update-goldens` option (golden files under tests/golden/)."""
+"""Shared test setup: the examples, the `--update-goldens` option (golden files under tests/golden/), and the
+dependency versions in the test run's header."""
 
 from __future__ import annotations
 
@@ -9,6 +10,23 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
+
+
+def pytest_report_header(config):
+    """The versions of lmobj's dependencies this run tests (pyproject.toml bounds them)."""
+    import re
+    import tomllib
+    from importlib.metadata import PackageNotFoundError, version
+
+    names = [re.match(r"[A-Za-z0-9_.-]+", r).group(0) for r in
+             tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["dependencies"]]
+    found = []
+    for name in names:
+        try:
+            found.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            found.append(f"{name} (not installed)")
+    return "dependencies tested: " + ", ".join(found)
 
 
 def pytest_addoption(parser):

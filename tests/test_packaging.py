@@ -148,3 +148,29 @@ def test_ci_runs_the_readme_test_command_inside_a_new_venv():
     made = next(i for i, line in enumerate(code) if " -m venv " in line)
     activated = next(i for i, line in enumerate(code) if re.match(r"(\.|source) .*/bin/activate", line))
     assert made < activated < at
+
+
+#: dependencies whose APIs change between releases: bounded above to the releases tested
+BOUNDED = ("lark", "pin", "pybullet", "rerun-sdk")
+
+
+def test_dependencies_that_break_apis_are_bounded_and_the_installed_versions_fit():
+    """Each of BOUNDED has a compatible-release upper bound in pyproject.toml (the same in the extras),
+    and the version installed here, the one this suite tests (listed in the test run's header), is
+    within it."""
+    import tomllib
+    from importlib.metadata import version
+
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    requirements = [Requirement(r) for r in project["dependencies"]]
+    requirements += [Requirement(r) for extra in project["optional-dependencies"].values() for r in extra]
+    for name in BOUNDED:
+        specs = {str(r.specifier) for r in requirements if r.name == name}
+        assert specs, name
+        for spec in map(str, specs):
+            assert "<" in spec or "~=" in spec, f"{name}{spec} has no upper bound"
+        assert len(specs) == 1, (name, specs)  # the extras bound it the same way
+        spec = next(r.specifier for r in requirements if r.name == name)
+        assert spec.contains(version(name), prereleases=True), f"{name} {version(name)} is not within {spec}"
