@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .diagnostics import Diagnostic, render_human, render_json
+from .files import write_atomically
 from .pipeline import PASSES, Result, check_program, check_world, compile_program
 from .solve import METHODS
 
@@ -103,26 +104,6 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     if not args.quiet and args.diagnostics_format == "human":
         sys.stderr.write(f"wrote {args.output} ({args.target})\n")
     return EXIT_OK
-
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write to a temporary file beside ``path``, then rename: a reader never sees half a file, and on
-    error ``path`` is left as it was."""
-    import os
-    import tempfile
-
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def lmobj_main(argv: Sequence[str] | None = None) -> int:

@@ -119,11 +119,11 @@ def _one(args, result, seed: int):
         recorder = Recorder(result.ir, result.world, path=args.rerun, spawn=args.spawn)
     report = execute(result.ir, result.world, options, model_dir=model_dir, recorder=recorder)
     if args.report is not None:
-        from lmobj.compiler.cli import write_atomically
+        from lmobj.compiler.files import write_atomically
 
         write_atomically(args.report, json.dumps(report.to_json(with_trace=True), indent=1) + "\n")
     if args.history is not None:
-        from lmobj.compiler.cli import write_atomically
+        from lmobj.compiler.files import write_atomically
 
         write_atomically(args.history, format_history(report.history))
     return report
