@@ -7,7 +7,13 @@ target. Passes: ``parse`` → ``world`` → ``check`` → ``lower``; ``stop_afte
 
 The world of a program is, in order: ``--world``; the file named by ``(INIT-GEO "…")``, relative to the
 program; ``NAME.lmw`` beside ``NAME.lmo``; the only ``.lmw`` file in the program's folder; otherwise a
-world holding only the default robot.
+world holding only the default robot. When no world file is found and the program names things that
+world does not hold, the check reports one ``E605`` (where it looked, how to give the world) instead of
+an ``E101`` per unknown name and what follows from them.
+
+A file named ``-`` is read from standard input; its diagnostics name it ``<stdin>``. A program read so
+has no name or folder to find a world by: its world is ``--world``, or INIT-GEO's file relative to the
+current folder.
 
 A bug in a pass never escapes as a traceback: it becomes an ``E999`` diagnostic asking for a report
 (the traceback is printed only when ``LMOBJ_DEBUG=1``).
@@ -16,6 +22,7 @@ A bug in a pass never escapes as a traceback: it becomes an ``E999`` diagnostic 
 from __future__ import annotations
 
 import os
+import sys
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +30,7 @@ from pathlib import Path
 from . import ast
 from .check import TypedProgram, check
 from .diagnostics import Diagnostic, Diagnostics, Severity
+from .files import is_stdio
 from .parse import parse_program, parse_world
 from .source import SourceFile, Span
 from .world import World, build_world
@@ -46,18 +54,30 @@ class Result:
         return not any(d.is_error for d in self.diagnostics)
 
 
+#: the name of standard input in diagnostics
+STDIN_NAME = "<stdin>"
+
+
+def display_name(path: Path | str | None) -> str:
+    """How a file the user named is shown: ``-`` is ``<stdin>``."""
+    return STDIN_NAME if is_stdio(path) else str(path)
+
+
 def read_source(path: Path, diags: Diagnostics, span: Span | None = None, *, what: str = "file",
                 code: str = "E606") -> SourceFile | None:
+    """The text of ``path`` (``-``: standard input), or None with a diagnostic."""
     try:
+        if is_stdio(path):
+            return SourceFile.from_text(STDIN_NAME, sys.stdin.buffer.read().decode("utf-8-sig"))
         return SourceFile.read(path)
     except FileNotFoundError:
-        diags.error(code, f"{what} `{path}` not found", span)
+        diags.error(code, f"{what} `{display_name(path)}` not found", span)
     except IsADirectoryError:
-        diags.error(code, f"{what} `{path}` is a directory", span)
+        diags.error(code, f"{what} `{display_name(path)}` is a directory", span)
     except UnicodeDecodeError as e:
-        diags.error(code, f"{what} `{path}` is not UTF-8 text (byte {e.start})", span)
+        diags.error(code, f"{what} `{display_name(path)}` is not UTF-8 text (byte {e.start})", span)
     except OSError as e:
-        diags.error(code, f"cannot read {what} `{path}`: {e.strerror}", span)
+        diags.error(code, f"cannot read {what} `{display_name(path)}`: {e.strerror}", span)
     return None
 
 
@@ -84,13 +104,43 @@ def find_world(program: ast.Program, program_path: Path, override: Path | None,
     init = next((i for i in program.instructions if isinstance(i, ast.InitGeo)), None)
     if init is not None and init.path is not None:
         return program_path.parent / init.path.value, init.path.span
+    if is_stdio(program_path):  # no name to match, and the current folder is nobody's choice
+        return None, None
     same = program_path.with_suffix(".lmw")
     if same.is_file():
         return same, None
-    worlds = sorted(program_path.parent.glob("*.lmw"))
+    worlds = _worlds_beside(program_path)
     if len(worlds) == 1:
         return worlds[0], None
     return None, None
+
+
+def _worlds_beside(program_path: Path) -> list[Path]:
+    return sorted(p for p in program_path.parent.glob("*.lmw") if p.is_file())
+
+
+def _no_world(program_path: Path, check_diags: list[Diagnostic]) -> Diagnostic | None:
+    """With no world file found: one E605 in place of the check's diagnostics, when they hold unknown
+    names (None when they do not: the program needs nothing but the default robot)."""
+    unknown = [d for d in check_diags if d.code == "E101" and d.span is not None]
+    if not unknown:
+        return None
+    names = list(dict.fromkeys(d.span.text for d in unknown))
+    shown = ", ".join(f"`{n}`" for n in names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+    if is_stdio(program_path):
+        looked = "looked for an `(INIT-GEO \"…\")` in the program (read from standard input, it has no " \
+                 "name or folder to find a world by)"
+    else:
+        folder = "the current folder" if str(program_path.parent) == "." else f"`{program_path.parent}`"
+        worlds = _worlds_beside(program_path)
+        beside = (f"a single `.lmw` file in {folder} (there are {len(worlds)}: "
+                  + ", ".join(f"`{w.name}`" for w in worlds) + ")") if worlds else f"a `.lmw` file in {folder}"
+        looked = (f"looked for an `(INIT-GEO \"…\")` in the program, `{program_path.with_suffix('.lmw')}` "
+                  f"and {beside}")
+    return Diagnostic(Severity.ERROR, "E605", "no world file found, so the names of this program are unknown",
+                      unknown[0].span, notes=(looked, f"unknown without a world: {shown}"),
+                      help="give the world file with `--world W.lmw`, or name it in the program with "
+                           "`(INIT-GEO \"W.lmw\")` as its first instruction")
 
 
 def load_world(path: Path | None, diags: Diagnostics, span: Span | None = None) -> World | None:
@@ -147,7 +197,14 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
             result.diagnostics = diags.sorted()
             return result
         stage = "checking"
+        before = len(diags.items)
         result.typed = check(result.program, result.world, diags)
+        if world_path is None:
+            single = _no_world(path, diags.items[before:])
+            if single is not None:
+                del diags.items[before:]
+                diags.items.append(single)
+                result.typed = None
     except RecursionError:
         diags.error("E017", f"the input is nested too deeply ({stage})", Span(source, 0, min(1, len(source.text))),
                     help="split deeply nested expressions and loops")

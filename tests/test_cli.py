@@ -212,3 +212,30 @@ def test_importtime_of_the_check_and_lm_paths(args, tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     imported = {line.split("|")[-1].strip().split(".")[0] for line in r.stderr.splitlines() if "|" in line}
     assert not imported & {"pybullet", "rerun", "toppra"}, sorted(imported & {"pybullet", "rerun", "toppra"})
+
+
+# -- no world: one error, not one per unknown name -----------------------------------------------------
+
+def test_no_world_found_is_one_error_not_a_cascade(tmp_path):
+    prog = tmp_path / "p.lmo"
+    prog.write_text("".join(line for line in (EXAMPLES / "annexe-a" / "planifie.lmo").read_text(encoding="utf-8")
+                            .splitlines(keepends=True) if "INIT-GEO" not in line), encoding="utf-8")
+    r = run("--check", str(prog))
+    assert r.returncode == 1
+    errors = [line for line in r.stderr.splitlines() if "error[" in line]
+    assert len(errors) == 1, r.stderr
+    assert errors[0].startswith(f"{prog}:") and "error[E605]: no world file found" in errors[0]
+    assert f"`{tmp_path / 'p.lmw'}`" in r.stderr and "--world" in r.stderr and "INIT-GEO" in r.stderr
+    assert r.stderr.endswith("1 error, 0 warnings\n")
+    (tmp_path / "a.lmw").write_text("(SOLIDE a)\n", encoding="utf-8")
+    (tmp_path / "b.lmw").write_text("(SOLIDE b)\n", encoding="utf-8")
+    r = run("--check", str(prog))
+    assert len([line for line in r.stderr.splitlines() if "error[" in line]) == 1
+    assert "a.lmw" in r.stderr and "b.lmw" in r.stderr  # which worlds it could not choose between
+
+
+def test_no_world_is_fine_when_the_program_names_only_the_robot(tmp_path):
+    prog = tmp_path / "p.lmo"
+    prog.write_text("(REALISER-S (r-robot (TRANSLAT (0 0 1) 10)))\n", encoding="utf-8")
+    r = run("--check", str(prog))
+    assert r.returncode == 0, r.stderr
