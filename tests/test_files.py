@@ -171,6 +171,8 @@ def test_a_full_device_is_an_os_error(tmp_path):
     assert e.value.strerror and stat.S_ISCHR(full.stat().st_mode)
 
 
-def test_dash_is_standard_output(capsys):
+def test_dash_is_standard_output(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     write_atomically(Path("-"), "to stdout\n")
     assert capsys.readouterr().out == "to stdout\n"
+    assert _only(tmp_path) == []  # no file named `-`
