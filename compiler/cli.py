@@ -1,25 +1,35 @@
 """Command line: ``lmobjc`` (the compiler) and ``lmobj`` (check, and the other tools).
 
-Exit status (SPEC §7): 0 success (warnings allowed), 1 errors in the input (diagnostics printed),
-2 usage errors, 3 run-time failure; 4 is an internal compiler error (a bug: please report it).
-Human diagnostics go to standard error; ``--diagnostics-format json`` writes one JSON document to
-standard output instead.
+Exit status: 0 success (warnings allowed), 1 errors in the input (diagnostics printed), 2 usage errors,
+3 run-time failure; 4 is an internal compiler error (a bug: please report it).
+
+Standard output carries only what was asked for: the compiled program (LM, IR, …), ``lmobj solve``'s
+answer, the ``ok:`` lines of a check. Diagnostics, human or JSON (``--diagnostics-format json``: one
+JSON document), go to standard error, or to ``--diagnostics-file PATH``. ``-`` names standard input
+(the program, or ``--world``) and standard output (``-o -``). Output files are checked before any work
+(a missing folder, a folder, an input of the command: usage errors) and written by the rules of
+:mod:`.files`.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Sequence
 
 from .diagnostics import Diagnostic, render_human, render_json
-from .files import write_atomically
-from .pipeline import PASSES, Result, check_program, check_world, compile_program
+from .files import OutputRefused, is_stdio, output_problem, write_atomically
+from .pipeline import PASSES, Result, check_program, check_world, compile_program, display_name
 from .solve import METHODS
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME, EXIT_INTERNAL = 0, 1, 2, 3, 4
+
+DIAGNOSTICS_HELP = ("human (default): `file:line:col: error[CODE]: …` with the source line; json: one JSON "
+                    "document. Either goes to standard error, or to --diagnostics-file")
+DIAGNOSTICS_FILE_HELP = "write the diagnostics to PATH instead of standard error (`-`: standard output)"
 
 
 def _version() -> str:
@@ -35,23 +45,72 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
-def _report(results: list[tuple[Path, Result]], fmt: str, quiet: bool) -> int:
+class _Usage(Exception):
+    """A usage error found before any work: the message, exit 2."""
+
+
+def _add_diagnostics_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--diagnostics-format", choices=("human", "json"), default="human", help=DIAGNOSTICS_HELP)
+    p.add_argument("--diagnostics-file", type=Path, metavar="PATH", help=DIAGNOSTICS_FILE_HELP)
+
+
+def _inputs(files: Sequence[Path], world: Path | None) -> list[tuple[str, Path | None]]:
+    """The command's inputs, as outputs must not overwrite them; standard input at most once."""
+    stdin = [f for f in (*files, world) if is_stdio(f)]
+    if len(stdin) > 1:
+        raise _Usage("standard input (`-`) can be read only once: name one file `-` at most")
+    return [("program" if f.suffix.lower() != ".lmw" else "world file", f) for f in files] + [("world file", world)]
+
+
+def _check_output(path: Path | None, option: str, inputs) -> None:
+    if path is not None:
+        problem = output_problem(path, option, inputs)
+        if problem is not None:
+            raise _Usage(problem)
+
+
+class _Diagnostics:
+    """Where the diagnostics go: standard error, or ``--diagnostics-file`` (written once, at the end)."""
+
+    def __init__(self, path: Path | None, prog: str):
+        self.path, self.prog, self.parts = path, prog, []
+
+    def write(self, text: str) -> None:
+        if self.path is None:
+            sys.stderr.write(text)
+        else:
+            self.parts.append(text)
+
+    def close(self, inputs=()) -> bool:
+        """Write the file, if any: False (with a message) when it cannot be written."""
+        if self.path is None:
+            return True
+        try:
+            write_atomically(self.path, "".join(self.parts), inputs=inputs)
+        except OSError as e:
+            sys.stderr.write(f"{self.prog}: error: cannot write {self.path}: {e.strerror}\n")
+            return False
+        return True
+
+
+def _report(results: list[tuple[Path, Result]], fmt: str, quiet: bool, out: _Diagnostics) -> int:
     diagnostics: list[Diagnostic] = [d for _, r in results for d in r.diagnostics]
     if fmt == "json":
-        sys.stdout.write(render_json(diagnostics))
+        out.write(render_json(diagnostics))
     else:
         if diagnostics:
-            sys.stderr.write(render_human(diagnostics))
+            out.write(render_human(diagnostics))
         errors = sum(d.is_error for d in diagnostics)
         warnings = len(diagnostics) - errors
         if not quiet:
             for path, r in results:
                 if r.ok:
                     what = f"{len(r.program.instructions)} instructions" if r.program else "world"
-                    world = f", world {r.world_path}" if r.program is not None and r.world_path else ""
-                    print(f"ok: {path} ({what}{world})")
+                    world = (f", world {display_name(r.world_path)}"
+                             if r.program is not None and r.world_path else "")
+                    print(f"ok: {display_name(path)} ({what}{world})")
         if errors or warnings:
-            sys.stderr.write(f"{errors} error{'s' * (errors != 1)}, {warnings} warning{'s' * (warnings != 1)}\n")
+            out.write(f"{errors} error{'s' * (errors != 1)}, {warnings} warning{'s' * (warnings != 1)}\n")
     if any(r.internal_error for _, r in results):
         return EXIT_INTERNAL
     return EXIT_OK if all(r.ok for _, r in results) else EXIT_INPUT
@@ -68,41 +127,69 @@ def _check_file(path: Path, world: Path | None, stop_after: str) -> Result:
 def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     from lmobj.targets import TARGETS
 
-    parser = _Parser(prog="lmobjc", description="Compile LM-OBJ programs (.lmo) against their world (.lmw).")
-    parser.add_argument("file", type=Path, help="the program, FILE.lmo")
+    parser = _Parser(prog="lmobjc", description="Compile LM-OBJ programs (.lmo) against their world (.lmw). "
+                     "Standard output carries only the compiled program; diagnostics go to standard error.")
+    parser.add_argument("file", type=Path, help="the program, FILE.lmo (`-`: standard input; then INIT-GEO's "
+                        "path is relative to the current folder)")
     parser.add_argument("-o", "--output", type=Path, metavar="OUT",
-                        help="where to write the result (default: standard output); written only when the "
-                             "compilation succeeds, atomically")
+                        help="where to write the result (default, or `-`: standard output); written only when the "
+                             "compilation succeeds, atomically; its folder must exist, and it must not be an input")
     parser.add_argument("--target", choices=sorted(TARGETS), default="lm",
                         help="lm (the LM program, default), ir (the IR as JSON), ir-text, history")
     parser.add_argument("--world", type=Path, metavar="W.lmw",
-                        help="the world file (default: INIT-GEO's file, FILE.lmw, or the only .lmw beside FILE)")
+                        help="the world file (default: INIT-GEO's file, FILE.lmw, or the only .lmw beside FILE; "
+                             "`-`: standard input)")
     parser.add_argument("--check", action="store_true", help="parse and type-check only (no output)")
     parser.add_argument("--emit-src", action="store_true", help="LM: a comment with each instruction's source line")
     parser.add_argument("--stop-after", choices=PASSES, default="check", help="last pass to run (with --check)")
-    parser.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
+    _add_diagnostics_options(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--version", action="version", version=f"lmobjc {_version()}")
     args = parser.parse_args(argv)
+    diags = _Diagnostics(args.diagnostics_file, "lmobjc")
+    try:
+        if not args.check and args.file.suffix.lower() == ".lmw":
+            parser.error("a world file is checked (--check), not compiled")
+        inputs = _inputs([args.file], args.world)
+        output = None if args.check or is_stdio(args.output) else args.output
+        _check_output(output, "-o", inputs)
+        _check_output(args.diagnostics_file, "--diagnostics-file", inputs)
+        if (output is not None and args.diagnostics_file is not None and not is_stdio(args.diagnostics_file)
+                and os.path.realpath(output) == os.path.realpath(args.diagnostics_file)):
+            raise _Usage(f"-o and --diagnostics-file name the same file, {output}")
+    except _Usage as e:
+        sys.stderr.write(f"lmobjc: error: {e}\n")
+        return EXIT_USAGE
     if args.check:
-        return _report([(args.file, _check_file(args.file, args.world, args.stop_after))],
-                       args.diagnostics_format, args.quiet)
-    if args.file.suffix.lower() == ".lmw":
-        parser.error("a world file is checked (--check), not compiled")
+        code = _report([(args.file, _check_file(args.file, args.world, args.stop_after))],
+                       args.diagnostics_format, args.quiet, diags)
+        return code if diags.close(inputs) else EXIT_INPUT
     result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src)
-    code = _report([(args.file, result)], args.diagnostics_format, quiet=True)
+    inputs.append(("world file", result.world_path))
+    try:
+        _check_output(output, "-o", inputs)  # the world INIT-GEO names is known now
+        _check_output(args.diagnostics_file, "--diagnostics-file", inputs)
+    except _Usage as e:
+        sys.stderr.write(f"lmobjc: error: {e}\n")
+        return EXIT_USAGE
+    code = _report([(args.file, result)], args.diagnostics_format, True, diags)
+    if not diags.close(inputs):
+        return EXIT_INPUT
     if code != EXIT_OK or result.output is None:
         return code if code != EXIT_OK else EXIT_INPUT
-    if args.output is None:
+    if output is None:
         sys.stdout.write(result.output)
         return EXIT_OK
     try:
-        write_atomically(args.output, result.output)
+        write_atomically(output, result.output, inputs=inputs)
+    except OutputRefused as e:
+        sys.stderr.write(f"lmobjc: error: -o {e}\n")
+        return EXIT_USAGE
     except OSError as e:
-        sys.stderr.write(f"lmobjc: error: cannot write {args.output}: {e.strerror}\n")
+        sys.stderr.write(f"lmobjc: error: cannot write {output}: {e.strerror}\n")
         return EXIT_INPUT
     if not args.quiet and args.diagnostics_format == "human":
-        sys.stderr.write(f"wrote {args.output} ({args.target})\n")
+        sys.stderr.write(f"wrote {output} ({args.target})\n")
     return EXIT_OK
 
 
@@ -112,23 +199,27 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     p_check = sub.add_parser("check", help="parse and type-check programs (.lmo) and worlds (.lmw)",
                              description="Parse and type-check programs (.lmo) and worlds (.lmw).")
-    p_check.add_argument("files", type=Path, nargs="+", metavar="FILE")
-    p_check.add_argument("--world", type=Path, metavar="W.lmw", help="the world file of the programs")
-    p_check.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
+    p_check.add_argument("files", type=Path, nargs="+", metavar="FILE", help="programs and worlds (`-`: a program "
+                         "on standard input)")
+    p_check.add_argument("--world", type=Path, metavar="W.lmw", help="the world file of the programs (`-`: "
+                         "standard input)")
+    _add_diagnostics_options(p_check)
     p_check.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p_solve = sub.add_parser("solve", help="solve a situation against a world: the motion of its mover",
-                             description="Solve a geometric situation against a world (SPEC §4): print the mover's "
-                                         "motion, each relation's residual, the degrees of freedom left.")
+                             description="Solve a geometric situation against a world: print the mover's motion, "
+                                         "each relation's residual, the degrees of freedom left. Standard output "
+                                         "carries only the answer; diagnostics go to standard error.")
     p_solve.add_argument("situation", help="e.g. '((face-F1 SUR face-B1) (face-F2 SUR face-B2))'")
-    p_solve.add_argument("--world", type=Path, metavar="W.lmw", required=True)
+    p_solve.add_argument("--world", type=Path, metavar="W.lmw", required=True, help="the world file (`-`: "
+                         "standard input)")
     p_solve.add_argument("--mover", metavar="SOLID", help="the solid that moves (default: the robot's tool if "
                          "the situation names its features, else the only movable solid it names)")
     p_solve.add_argument("--solver", choices=METHODS, default="auto")
-    p_solve.add_argument("--json", action="store_true", help="print JSON")
-    p_solve.add_argument("--diagnostics-format", choices=("human", "json"), default="human")
+    p_solve.add_argument("--json", action="store_true", help="print the answer as JSON")
+    _add_diagnostics_options(p_solve)
     p_run = sub.add_parser("run", help="compile a program and execute it in simulation (PyBullet)",
                            description="Compile a program and execute it in PyBullet with a simulated wrist "
-                                       "force/torque sensor (SPEC §6.3). Exit 3 when a primitive fails.")
+                                       "force/torque sensor. Exit 3 when a primitive fails.")
     from lmobj.runtime.cli import add_arguments
 
     add_arguments(p_run)
@@ -140,23 +231,31 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
         from lmobj.runtime.cli import run_main
 
         return run_main(args)
+    try:
+        inputs = _inputs(args.files if args.command == "check" else [], args.world)
+        _check_output(args.diagnostics_file, "--diagnostics-file", inputs)
+    except _Usage as e:
+        sys.stderr.write(f"lmobj {args.command}: error: {e}\n")
+        return EXIT_USAGE
+    diags = _Diagnostics(args.diagnostics_file, f"lmobj {args.command}")
     if args.command == "solve":
-        return _solve(args)
-    results = [(f, _check_file(f, args.world, "check")) for f in args.files]
-    return _report(results, args.diagnostics_format, args.quiet)
+        code = _solve(args, diags)
+    else:
+        results = [(f, _check_file(f, args.world, "check")) for f in args.files]
+        code = _report(results, args.diagnostics_format, args.quiet, diags)
+    return code if diags.close(inputs) else EXIT_INPUT
 
 
-def _solve(args) -> int:
+def _solve(args, diags: _Diagnostics) -> int:
     import json
 
     from .solve_command import solve_situation
 
     outcome = solve_situation(args.world, args.situation, mover=args.mover, method=args.solver)
-    if outcome.diagnostics:
-        if args.diagnostics_format == "json" and not args.json:
-            sys.stdout.write(render_json(outcome.diagnostics))
-        else:
-            sys.stderr.write(render_human(outcome.diagnostics))
+    if args.diagnostics_format == "json":
+        diags.write(render_json(outcome.diagnostics))
+    elif outcome.diagnostics:
+        diags.write(render_human(outcome.diagnostics))
     if outcome.internal_error:
         return EXIT_INTERNAL
     if outcome.result is not None:
