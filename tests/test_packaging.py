@@ -103,13 +103,23 @@ def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     outside = tmp_path / "elsewhere"
     outside.mkdir()
-    imports = ("import sys, lark, pinocchio, pybullet, rerun, toppra, yourdfpy\n"
-               "import lmobj.compiler.cli, lmobj.grammar, lmobj.runtime.cli, lmobj.targets\n"
-               "print(*lmobj.__path__, *(m.__file__ for n, m in sys.modules.items() if n.startswith('lmobj.')))\n")
+    # Every module of the wheel imports from the wheel. (lmobj's namespace may also span other folders on
+    # the path, such as the empty `lmobj/` that uninstalling a regular install leaves: any module found
+    # there instead of in the wheel fails this.)
+    modules = sorted(n[:-3].replace("/", ".").removesuffix(".__init__")
+                     for n in zipfile.ZipFile(wheel).namelist()
+                     if n.startswith("lmobj/") and n.endswith(".py") and not n.endswith("__main__.py"))
+    assert "lmobj.compiler.files" in modules and "lmobj.runtime.cli" in modules
+    imports = ("import importlib, sys, lark, pinocchio, pybullet, rerun, toppra, yourdfpy\n"
+               f"for name in {modules!r}:\n"
+               "    print(name, importlib.import_module(name).__file__)\n"
+               "print('lmobj', *__import__('lmobj').__path__[:1])\n")
     r = subprocess.run([str(py), "-c", imports], capture_output=True, text=True, cwd=outside, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
-    paths = r.stdout.split()
-    assert len(paths) > 5 and all(p.startswith(str(env_dir)) for p in paths), r.stdout + r.stderr
+    found = dict(line.split(" ", 1) for line in r.stdout.splitlines())
+    assert sorted(found) == sorted(modules + ["lmobj"]), r.stdout + r.stderr
+    elsewhere = {n: f for n, f in found.items() if not f.startswith(str(env_dir))}
+    assert not elsewhere, elsewhere
     example = EXAMPLES / "annexe-a" / "planifie.lmo"
     r = subprocess.run([str(bindir / "lmobjc"), "--check", str(example)], capture_output=True, text=True,
                        cwd=outside, timeout=120)
