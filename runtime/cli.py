@@ -128,11 +128,11 @@ def _one(args, loaded, seed: int):
         recorder = Recorder(loaded.name, loaded.world, path=args.rerun, spawn=args.spawn)
     report = execute_loaded(loaded, options, model_dir=model_dir, recorder=recorder)
     if args.report is not None:
-        from lmobj.compiler.cli import write_atomically
+        from lmobj.compiler.files import write_atomically
 
         write_atomically(args.report, json.dumps(report.to_json(with_trace=True), indent=1) + "\n")
     if args.history is not None:
-        from lmobj.compiler.cli import write_atomically
+        from lmobj.compiler.files import write_atomically
 
         write_atomically(args.history, format_history(report.history))
     return report
