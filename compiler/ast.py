@@ -615,12 +615,26 @@ class WIncertitude(Node):
 
 
 @dataclass(frozen=True)
+class WLoopBound(Node):
+    """(TANTQUE-MAX n): a TANTQUE stops the program after n iterations."""
+
+    value: Expr
+
+
+@dataclass(frozen=True)
+class WCollision(Node):
+    """(SEUIL-COLLISION n): a transfer that meets a force above n newtons stops the program."""
+
+    value: Expr
+
+
+@dataclass(frozen=True)
 class WConfig(Node):
     name: Name
     values: tuple[Expr, ...]  # degrees
 
 
-WorldForm = Union[WSolid, WRobot, WIncertitude, WConfig, Declaration]
+WorldForm = Union[WSolid, WRobot, WIncertitude, WLoopBound, WCollision, WConfig, Declaration]
 
 
 @dataclass(frozen=True)

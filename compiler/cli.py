@@ -39,6 +39,17 @@ def _version() -> str:
         return "0+unknown"
 
 
+def _iterations(text: str) -> int:
+    """--max-iterations: a whole number from 1 to a million."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 1_000_000:
+        raise argparse.ArgumentTypeError(f"expected a whole number of iterations from 1 to 1000000, got {text!r}")
+    return n
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's usage errors: exit 2, no traceback
         self.print_usage(sys.stderr)
@@ -141,6 +152,8 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
                              "`-`: standard input)")
     parser.add_argument("--check", action="store_true", help="parse and type-check only (no output)")
     parser.add_argument("--emit-src", action="store_true", help="LM: a comment with each instruction's source line")
+    parser.add_argument("--max-iterations", type=_iterations, metavar="N",
+                        help="a TANTQUE stops the program after N iterations (default: the world's TANTQUE-MAX, 100)")
     parser.add_argument("--stop-after", choices=PASSES, default="check", help="last pass to run (with --check)")
     _add_diagnostics_options(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
@@ -167,6 +180,7 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     # the files the output names (the world) are relative to where it goes (standard output: here)
     out_dir = output.parent if output is not None else Path.cwd()
     result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src,
+                             max_iterations=args.max_iterations,
                              out_dir=out_dir)
     inputs.append(("world file", result.world_path))
     try:

@@ -96,6 +96,7 @@ CODES: dict[str, str] = {
     "E904": "a constant value is needed",
     "E905": "a target depends on several corrected solids",
     "E906": "the LM target cannot express this motion",
+    "E907": "a contact incompatible with a kept one",
     # -- warnings ---------------------------------------------------------------------------------
     "W001": "vector normalised",
     "W002": "value of VRF-SITUATION unused",
@@ -103,6 +104,7 @@ CODES: dict[str, str] = {
     "W004": "model restored from a file not written by this program",
     "W005": "mesh file not found",
     "W006": "contact parameters from the last known pose",
+    "W007": "a contact move cannot reach the situation's pose",
     # -- LM programs (`lmobj run prog.lm`) ---------------------------------------------------------
     "L001": "LM syntax error",
     "L002": "LM comment never closed",

@@ -297,7 +297,7 @@ class BreakContact(Motion):
 @dataclass(frozen=True, eq=False)
 class Correct(Motion):
     """CORRIGER: a small move along ``direction`` (tool frame) by ``amplitude`` (mm), or a rotation
-    about the axis (``point`` in the tool frame, ``direction``) by ``amplitude`` degrees, at fine speed.
+    about the axis (``point`` in the tool frame, ``direction``) by ``amplitude`` radians, at fine speed.
     In order: the direction and the amplitude are evaluated; a zero direction or amplitude is no move;
     a contact pressing harder than ``back_off_above`` N is first left by ``back_off_mm`` along the force
     it exerts (§4.3.1: break a contact lightly before moving); the mover moves; the model of each solid

@@ -23,9 +23,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from . import ast, ir
+from . import ast, contact, ir
 from .check import TypedProgram
-from .diagnostics import Diagnostics
+from .diagnostics import Diagnostics, Label
 from .geometry import Pose, axis_angle_to_matrix, concat, normalize
 from .kinematics import initial_configuration, tool_pose
 from .model import Model
@@ -36,7 +36,6 @@ FORCE = 15.0  # N: contact threshold (the thesis's values, §4.3.1 examples)
 EPS = 3.0  # N: margin on the threshold
 MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm off the rotation centre
 SPEED_TRANSFER, SPEED_APPROACH = 1.0, 0.2
-MAX_ITERATIONS = 100  # a TANTQUE stops with a failure after this many iterations
 BACK_OFF_ABOVE, BACK_OFF_MM = 2.0, 0.4  # CORRIGER first leaves a contact pressing harder than 2 N by 0.4 mm
 SNAP_MAX_DEG = 10.0  # a SUIVANT translation this close to a tool axis may be sought along the axis
 _ANGLE_EPS = 1e-12
@@ -50,8 +49,9 @@ class _Unknown(Exception):
         self.moving = moving
 
 
-def lower(typed: TypedProgram, diags: Diagnostics) -> ir.Program:
-    return _Lowerer(typed, diags).run()
+def lower(typed: TypedProgram, diags: Diagnostics, *, max_iterations: int | None = None) -> ir.Program:
+    """``max_iterations``: the bound of every TANTQUE (default: the world's TANTQUE-MAX, 100)."""
+    return _Lowerer(typed, diags, max_iterations).run()
 
 
 def entity_ref(e: Entity) -> ir.EntityRef:
@@ -66,8 +66,9 @@ def entity_ref(e: Entity) -> ir.EntityRef:
 
 
 class _Lowerer:
-    def __init__(self, typed: TypedProgram, diags: Diagnostics):
+    def __init__(self, typed: TypedProgram, diags: Diagnostics, max_iterations: int | None = None):
         self.typed = typed
+        self.max_iterations = max_iterations if max_iterations is not None else typed.world.max_iterations
         self.world = world = typed.world
         self.diags = diags
         self.robot = world.robot
@@ -129,7 +130,8 @@ class _Lowerer:
     # == geometry of the current model =============================================================
     def _pose_of(self, key, moving: bool, hint: bool = False) -> Pose:
         if key == self.tool_key or key in self.model.attached:
-            tool = self.model.tool or (self.hint if hint else None)
+            tool = None if self.model.mover_floating else self.model.tool  # floating: solve from the hint
+            tool = tool or (self.hint if hint else None)
             if tool is None:
                 raise _Unknown(key, True)
             if key == self.tool_key:
@@ -239,6 +241,10 @@ class _Lowerer:
                                  speed=speed, via=via_poses, guards=guards, target_frame=frames[1][0],
                                  target_frame_pose=frames[1][1], mover=self._mover_names(),
                                  solved=self._solved(sol), model_after=self._model_after(), **anchor, **kw)]
+        if self._fixed_keys(sit) & self.model.floating and not via_poses:
+            # on a solid the run may find elsewhere: a move relative to the model's pose would not follow it
+            self.hint = self.model.tool
+            return [self._reach_absolute(sit, kw, speed, mode, garde_sit)]
         if via_poses:  # LM's DEPLACER r A r2 VIA …: an absolute target
             anchor = self._anchor(sit)
             self.model.move(sol.motion.pose())
@@ -248,20 +254,23 @@ class _Lowerer:
         return [self._frame_move(sol.motion, kw, solved=self._solved(sol), speed=speed, mode=mode, guards=guards)]
 
     def _anchor(self, sit) -> dict:
-        """An absolute target on a solid that a CORRIGER may have corrected follows that solid's model at
-        run time (the correction found it elsewhere): the MoveFrame fields that say so, or nothing."""
-        fixed = {self._owner(b) for _, _, b in self._sides(sit)} - {None}
-        corrected = sorted(fixed & self.model.corrected)
+        """An absolute target on a floating solid (a CORRIGER may have corrected it, or a contact placed it
+        where it was found) follows that solid's model at run time: the MoveFrame fields that say so."""
+        corrected = sorted(self._fixed_keys(sit) & self.model.floating)
         if not corrected:
             return {}
         if len(corrected) > 1:
             names = ", ".join(self.model.names[k] for k in corrected)
-            self.diags.error("E905", f"this target depends on several solids that CORRIGER corrects ({names})",
+            self.diags.error("E905", f"this target depends on several solids whose poses are known only at run "
+                             f"time ({names}: corrected, or placed where a contact found them)",
                              getattr(sit, "span", None),
-                             help="correct one solid only, or give the target relative to one solid")
+                             help="give the target relative to one of them")
             return {}
         pose = self.model.pose(corrected[0])
         return {} if pose is None else {"anchor": self.model.names[corrected[0]], "anchor_pose": pose}
+
+    def _fixed_keys(self, sit) -> set:
+        return {self._owner(b) for _, _, b in self._sides(sit)} - {None}
 
     def _frame_pair(self, sit) -> tuple:
         """((mover frame name, its pose), (fixed frame name, its pose)) of a frame-on-frame situation."""
@@ -274,22 +283,31 @@ class _Lowerer:
 
     def _reach_unknown(self, sit, u: _Unknown, kw, speed, mode, garde_sit):
         if u.moving:
-            try:
-                rels = self._rels(sit, hint=True)
-            except _Unknown:
-                rels = None
-            if rels is not None:
-                sol = solve(rels)
-                if sol.ok and sol.dof_left == 0:  # the situation fixes the pose: an absolute target
-                    target = concat(self.hint, sol.motion.pose())
-                    guards = self._guards(garde_sit, target) if garde_sit is not None else ()
-                    anchor = self._anchor(sit)
-                    self.model.place_tool(target)
-                    solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle)
-                                                               for r in sol.residuals), 0, tuple(sol.warnings))
-                    return ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, guards=guards,
-                                        relations=self._relrefs(sit), mover=self._mover_names(), solved=solved,
-                                        model_after=self._model_after(), **anchor, **kw)
+            return self._reach_absolute(sit, kw, speed, mode, garde_sit)
+        return self._reach_runtime(sit, kw, speed, mode, garde_sit)
+
+    def _reach_absolute(self, sit, kw, speed, mode, garde_sit):
+        """A situation solved from the last known pose (``hint``): an absolute target when it fixes the
+        pose (anchored to a floating fixed side), otherwise a run-time solve."""
+        try:
+            rels = self._rels(sit, hint=True)
+        except _Unknown:
+            rels = None
+        if rels is not None:
+            sol = solve(rels)
+            if sol.ok and sol.dof_left == 0:  # the situation fixes the pose: an absolute target
+                target = concat(self.hint, sol.motion.pose())
+                guards = self._guards(garde_sit, target) if garde_sit is not None else ()
+                anchor = self._anchor(sit)
+                self.model.place_tool(target)
+                solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle)
+                                                           for r in sol.residuals), 0, tuple(sol.warnings))
+                return ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, guards=guards,
+                                    relations=self._relrefs(sit), mover=self._mover_names(), solved=solved,
+                                    model_after=self._model_after(), **anchor, **kw)
+        return self._reach_runtime(sit, kw, speed, mode, garde_sit)
+
+    def _reach_runtime(self, sit, kw, speed, mode, garde_sit):
         guards = self._guards(garde_sit, self.hint) if garde_sit is not None else ()
         self.model.forget_mover()
         return ir.RuntimeSolve(relations=self._relrefs(sit), mode=mode, speed=speed, guards=guards,
@@ -432,19 +450,49 @@ class _Lowerer:
         return tuple(out)
 
     def i_RealiserC(self, ins: ast.RealiserC) -> list:
+        """§4.3.2. The contact situation's first relation is the contact sought; each further relation
+        that is itself a contact (real faces, edges or vertices, one a face) is sought after it, in turn,
+        keeping the ones before; the others only place the approach (TR1). MAINTENIR's contacts are kept
+        throughout. The model ends where the robot ends (:mod:`.contact`)."""
         kw = self._kw(ins)
+        relations = self._relations(ins.contact)
+        sensed = [0] + [i for i, r in enumerate(relations) if i > 0 and self._is_contact(r)]
+        out: list = []
+        for step, index in enumerate(sensed):
+            out += self._contact_step(ins, kw, index, sensed[:step], approach=step == 0)
+            if step == 0 and not out:
+                return []
+        if ins.effort is not None and out:
+            seek = out[-1].direction
+            conds = tuple((ir.SENSORS.index(c.left.axis), self.expr(c.right)) for c in ins.effort.conditions)
+            out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * self.inc_mm, **kw))
+        return out
+
+    def _relations(self, sit) -> list:
+        sit = self._situation(sit)
+        return [sit] if isinstance(sit, ast.Relation) else list(sit.relations)
+
+    def _is_contact(self, r: ast.Relation) -> bool:
+        """A relation between real entities one of which is a face: a contact a primitive can make."""
+        a, b = self._entity(r.left), self._entity(r.right)
+        if not (isinstance(a, Feature) and isinstance(b, Feature) and a.real and b.real):
+            return False
+        return "FACE" in (a.kind.value, b.kind.value)
+
+    def _contact_step(self, ins, kw, index: int, before: list, *, approach: bool) -> list:
+        """One contact primitive: the contact relation ``index`` of the situation, keeping MAINTENIR's
+        contacts and the relations ``before`` (sought already); with ``approach``, the approach move of
+        §4.3.2 steps 3-4 when there is no contact to keep."""
         keep = ins.maintenir.situation if ins.maintenir else None
         known = True
         try:
-            rels = self._rels(ins.contact)
-            maintained = self._maintained(keep, self.model.tool)
+            rels, kept = self._contact_rels(ins.contact, keep, before)
             tool0 = self.model.tool
         except _Unknown as u:
             rels = None
             if u.moving and self.hint is not None:  # from the last known pose (after control flow)
                 try:
-                    rels = self._rels(ins.contact, hint=True)
-                    maintained = self._maintained(keep, self.hint, hint=True)
+                    rels, kept = self._contact_rels(ins.contact, keep, before, hint=True)
                     tool0, known = self.hint, False
                 except _Unknown:
                     rels = None
@@ -455,41 +503,71 @@ class _Lowerer:
                                       "of a model saved by another session)")
                 self.model.forget_mover()
                 return []
-            self.diags.warning("W006", "the mover's pose is known only at run time here: the contact's parameters "
-                               "are computed from its last known pose, and the contact is sought from where the "
-                               "robot is, with no approach move", ins.span,
-                               help="precede the REALISER-C with a REALISER-S that fixes the pose, or keep the "
-                                    "corrections before it small")
-        sol = solve(rels)
+            if approach:
+                self.diags.warning("W006", "the mover's pose is known only at run time here: the contact's "
+                                   "parameters are computed from its last known pose, and the contact is sought from "
+                                   "where the robot is, with no approach move", ins.span,
+                                   help="precede the REALISER-C with a REALISER-S that fixes the pose, or keep the "
+                                        "corrections before it small")
+        sol = solve(rels + kept)  # TR1: the contact situation with the contacts kept (the model's update)
         if not sol.ok:
-            self._inconsistent(sol, ins.contact, ins)
+            if kept and solve(rels).ok:
+                self._incompatible(ins, rels, kept)
+            else:
+                self._inconsistent(sol, ins.contact, ins)
             return []
-        rel = rels[0]
+        rel = rels[index]
+        maintained = tuple(self._kept_triple(r, tool0) for r in kept)
         tr1 = sol.motion
         tool1 = concat(tool0, tr1.pose())
         out = []
         # the parameters are those of the pose the primitive starts from (§4.3.2 step 5): TR1∘TR2 has
-        # TR1's orientation; with MAINTENIR (or an unknown pose) there is no approach, the primitive
-        # starts where the tool is
-        direct = bool(maintained) or not known
+        # TR1's orientation; with contacts to keep (or an unknown pose) there is no approach, the
+        # primitive starts where the tool is
+        direct = bool(maintained) or not known or not approach
         seek, rotation = self._seek(ins, rel, tool0 if direct else tool1, tool0, direct)
         if not direct:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
             tr2 = Pose.from_translation(-2.0 * self.inc_mm * (tool1.R @ seek))
-            approach = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
-            guards = self._guards(ins.garde.situation, concat(tool0, approach.pose())) if ins.garde else ()
+            approach_move = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
+            # the approach stops early if the contact is made on the way (the fixture nearer than the model
+            # says: within the uncertainty); then the primitive starts in contact
+            k = int(np.argmax(np.abs(seek)))
+            own = ir.Guard(rel.text, k, FORCE if seek[k] < 0 else -FORCE)
+            guards = (own,) + (self._guards(ins.garde.situation, concat(tool0, approach_move.pose()))
+                               if ins.garde else ())
             saved = self.model.copy()
-            out.append(self._frame_move(approach, kw, solved=ir.Solved(approach.pose(), "approach"),
+            out.append(self._frame_move(approach_move, kw, solved=ir.Solved(approach_move.pose(), "approach"),
                                         speed=SPEED_APPROACH, mode="CARTESIEN", guards=guards))
             start = self.model.tool
             self.model = saved  # the model follows TR1, the nominal outcome of the whole instruction
-            rest = concat(approach.pose().inverse(), tr1.pose())  # the primitive's own motion: TR1 ∘ (TR1∘TR2)⁻¹
+            rest = concat(approach_move.pose().inverse(), tr1.pose())  # the primitive's own: TR1 ∘ (TR1∘TR2)⁻¹
         else:
-            start, rest = tool0, tr1.pose()
-        out.append(self._primitive(ins, rel, rels, sol, tool0, start, seek, rotation, maintained, kw, known, rest))
-        if ins.effort is not None:
-            conds = tuple((ir.SENSORS.index(c.left.axis), self.expr(c.right)) for c in ins.effort.conditions)
-            out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * self.inc_mm, **kw))
+            start, rest = tool0, None
+        out.append(self._primitive(ins, rel, rels + kept, sol, tool0, start, seek, rotation, maintained, kw, known,
+                                   rest))
         return out
+
+    def _contact_rels(self, contact, keep, before: list, *, hint: bool = False) -> tuple[list, list]:
+        """(the contact situation's relations, the relations to keep: MAINTENIR's and those sought before)."""
+        rels = self._rels(contact, hint=hint)
+        kept = (self._rels(keep, hint=hint) if keep is not None else []) + [rels[i] for i in before]
+        return rels, kept
+
+    def _kept_triple(self, rel: Rel, tool: Pose) -> ir.Maintained:
+        k, s, _, _ = self._contact_frame(rel, tool)
+        return ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k])
+
+    def _incompatible(self, ins, rels: list, kept: list) -> None:
+        """MAINTENIR's contacts cannot all hold once the new contact is made: the contact alone would break
+        the ones it is not compatible with."""
+        alone = solve(rels).motion
+        broken = [r for r in kept if not relation_residual(r, alone).ok] or kept
+        labels = [Label(r.span, "kept here") for r in broken if r.span is not None]
+        self.diags.error("E907", "this contact cannot be made while keeping the contacts of MAINTENIR",
+                         rels[0].span or ins.span, labels=labels,
+                         notes=[f"making {rels[0].text} breaks {r.text}" for r in broken],
+                         help="keep only the contacts the new one is compatible with, or break them first "
+                              "(SUPPRIMER-C)")
 
     def _seek(self, ins, rel: Rel, tool1: Pose, tool0: Pose, direct: bool) -> tuple[np.ndarray, tuple | None]:
         """The direction (tool frame) the contact is sought along, and an imposed rotation (axis, point),
@@ -569,7 +647,9 @@ class _Lowerer:
         a_start = rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
         k_axis = int(np.argmax(np.abs(seek)))
         threshold = FORCE if seek[k_axis] < 0 else -FORCE  # fcorf: > 0 moves against its axis
-        dis_max = max(2.0 * self._travel(rel, tool0, start, seek), 2.0 * self.inc_mm)
+        # §4.3.2: twice the distance to the contact ("cette valeur est doublée"), that distance counted with
+        # the world's INCERTITUDE: the fixture may be that much farther, and tilted
+        dis_max = 2.0 * (self._travel(rel, tool0, start, seek) + self.inc_mm)
         irot = None
         if kind == "line-plane":
             line = a_start.direction if rel.type == "line-plane" else rel.b.direction
@@ -580,6 +660,7 @@ class _Lowerer:
         # The turns cancel the moment about the middle of the moving feature (a real face's centroid, an
         # edge's midpoint), where the contact's pressure centres once it is made; a virtual feature has
         # no middle: the tool frame's projection onto it
+        normal = a_start.direction if rel.type in ("plane-point", "plane-line") else rel.b.direction
         if rel.type in ("plane-plane", "plane-point", "plane-line"):
             pp = a_start.point
             nn = a_start.direction
@@ -599,20 +680,45 @@ class _Lowerer:
             angle = self._rotation_angle(rel, tool0, start, rot_axis, rot_point)
             if angle < 0:  # orient the axis so that the contact is made turning positively about it
                 rot_axis, angle = -rot_axis, -angle
-            dis_max = max(2.0 * angle, 2.0 * math.radians(self.inc_deg))
+            dis_max = 2.0 * (angle + math.radians(self.inc_deg))
+        motion = sol.motion  # with an approach move, the primitive comes back to TR1 (module contact)
+        if rest is None:  # from where the tool is: along the seek direction, turning about the rotation
+            if rotation is not None:  # frame, the kept contacts made again along their directions
+                R = axis_angle_to_matrix(start.R @ rot_axis, angle)
+                centre, dirs = start.apply(rot_point), []
+            else:
+                R, centre, dirs = sol.motion.R, start.apply(rotation_frame), [start.R @ seek]
+            dirs = [R @ d for d in dirs + [start.R @ m.direction for m in maintained]]
+            reached = contact.reached(rels, R, centre, dirs)
+            if reached is None:
+                self.diags.warning("W007", "the contact primitive's moves cannot reach the pose that satisfies this "
+                                   "situation: the model takes the nearest pose", ins.span,
+                                   help="seek the contact along a direction that can reach it (SUIVANT), or keep "
+                                        "fewer contacts")
+            else:
+                motion = reached
+            rest = motion.pose()
+        oblique = rotation is None and contact.oblique(start.R @ seek, normal)
         if known:
-            self.model.move(sol.motion.pose())
-            solved = self._solved(sol, rest)
+            self.model.move(motion.pose())
+            solved = ir.Solved(rest, sol.method, tuple((r.relation, r.distance, r.angle) for r in sol.residuals),
+                               sol.dof_left, tuple(sol.warnings))
+            if oblique:  # where the contact is found decides where the mover ends: known at run time; the
+                self.hint = self.model.tool  # model keeps the nominal outcome, and what is solved from it
+                self.model.mover_floating = True  # becomes an absolute target or a run-time solve
         else:  # where the contact leaves the mover is known only if the contact situation fixes it
             if sol.dof_left == 0:
-                self.model.place_tool(concat(tool0, sol.motion.pose()))
+                self.model.place_tool(concat(tool0, motion.pose()))
+            elif self.model.mover_floating:  # a nominal pose, still floating
+                self.model.move(motion.pose())
             solved = ir.Solved(None, sol.method, tuple((r.relation, r.distance, r.angle) for r in sol.residuals),
                                sol.dof_left, tuple(sol.warnings))
-        return ir.Contact(kind=kind, direction=seek, axis=k_axis, sensor=k_axis, threshold=threshold,
+        node = ir.Contact(kind=kind, direction=seek, axis=k_axis, sensor=k_axis, threshold=threshold,
                           dis_max=dis_max, eps=EPS, irot=irot, rotation_frame=rotation_frame, rotation=rot_axis,
                           rotation_point=rot_point, moment_limit=MOMENT, maintained=maintained,
                           suivant=ins.suivant is not None, mover=self._mover_names(), solved=solved,
                           model_after=self._model_after() if self.model.tool is not None else None, **kw)
+        return node
 
     def _rotation_angle(self, rel: Rel, tool0: Pose, start: Pose, axis_tool, point_tool) -> float:
         """The signed angle (radians) about an imposed axis, from ``start``, that makes the contact."""
@@ -696,7 +802,7 @@ class _Lowerer:
     def i_Lacher(self, ins: ast.Lacher) -> list:
         kw = self._kw(ins)
         out = [ir.Gripper(action=ins.gripper_action, **kw)]
-        key = self.model.release()
+        key = self.model.release(hint=self.hint)  # an unknown pose: released where it was last known
         if key is not None:
             out.append(ir.Unbind(obj=self.model.names[key], from_=self.tool_name, **kw))
         return out + self._reach(ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE")
@@ -723,8 +829,8 @@ class _Lowerer:
                  and isinstance(c, np.ndarray) and float(np.linalg.norm(v)) > 1e-12)
         if known and not rotation:
             motion = Pose.from_translation(tool.R @ normalize(v) * float(a))
-        elif known:
-            R = axis_angle_to_matrix(tool.R @ normalize(v), math.radians(float(a)))
+        elif known:  # AMPLITUDE of a rotation is in radians (thesis §2.3.4, Annexe B)
+            R = axis_angle_to_matrix(tool.R @ normalize(v), float(a))
             centre = tool.apply(c)
             motion = Pose(R, centre - R @ centre)
         sit = self._situation(ins.situation)
@@ -736,7 +842,7 @@ class _Lowerer:
             for k in fixed:  # the fixed side was found where the mover's motion says (§2.1)
                 if self.model.poses.get(k) is not None:
                     self.model.poses[k] = concat(self.model.poses[k], motion)
-        self.model.corrected = self.model.corrected | frozenset(fixed)
+        self.model.floating = self.model.floating | frozenset(fixed)
         return [ir.Correct(direction=direction, amplitude=amplitude, rotation=rotation, point=where,
                            relations=self._relrefs(sit), corrects=tuple(self.model.names[k] for k in fixed),
                            back_off_above=BACK_OFF_ABOVE, back_off_mm=BACK_OFF_MM, mover=self._mover_names(),
@@ -807,7 +913,7 @@ class _Lowerer:
         body = self.block(ins.body)
         self.model = entry.join(self.model)
         self._after_loop(ins.condition)
-        return [ir.While(condition=self.expr(ins.condition), body=tuple(body), max_iterations=MAX_ITERATIONS,
+        return [ir.While(condition=self.expr(ins.condition), body=tuple(body), max_iterations=self.max_iterations,
                          **self._kw(ins))]
 
     def _after_loop(self, condition) -> None:

@@ -47,12 +47,16 @@ class Model:
     history: list = field(default_factory=list)
     flushed: dict = field(default_factory=dict)  # key -> the pose at the last history entry of that solid
     saves: dict = field(default_factory=dict)  # file (or None) -> Model
-    corrected: frozenset = frozenset()  # solids a CORRIGER may have corrected on a path to here (their
-    # model at run time is where the sensor found them: targets on them follow it)
+    floating: frozenset = frozenset()  # solids whose pose here is only their last known one: a CORRIGER
+    # may have corrected them, or they were released where a contact found them; their run-time model
+    # says where they are, and targets on them follow it (the IR's anchors)
+    mover_floating: bool = False  # the tool's pose is the nominal outcome of a contact whose real outcome
+    # depends on where it was found: situations solved from it become absolute targets or run-time solves
 
     def copy(self) -> Model:
         return Model(self.tool_key, self.names, dict(self.poses), self.tool, dict(self.attached), self.held,
-                     self.groups, list(self.history), dict(self.flushed), dict(self.saves), self.corrected)
+                     self.groups, list(self.history), dict(self.flushed), dict(self.saves), self.floating,
+                     self.mover_floating)
 
     # -- where things are -----------------------------------------------------------------------------
     def pose(self, key: str | None) -> Pose | None:
@@ -83,6 +87,7 @@ class Model:
 
     def place_tool(self, tool2world: Pose | None) -> None:
         self.tool = tool2world
+        self.mover_floating = False
 
     def grasp(self, key: str) -> None:
         """SAISIR: ``key`` and its ASSEMBLER group move with the tool from now on (LIER, §4.2.1); their
@@ -94,13 +99,18 @@ class Model:
             self.attached[k] = None if (p is None or self.tool is None) else concat(p, self.tool.inverse())
         self.history.append(f"(LIER {self.names[self.tool_key]} {self.names[key]})")
 
-    def release(self) -> str | None:
-        """LACHER: the held object and its group stay where they are (DELIER, §4.2.1)."""
+    def release(self, hint: Pose | None = None) -> str | None:
+        """LACHER: the held object and its group stay where they are (DELIER, §4.2.1). When the tool's
+        pose is known only at run time, ``hint`` (its last known pose) places them: they float."""
         key = self.held
         if key is None:
             return None
+        tool = self.tool if self.tool is not None else hint
         for k in sorted(self.attached):
-            self.poses[k] = self.pose(k) if self.attached[k] is not None else None
+            rel = self.attached[k]
+            self.poses[k] = None if rel is None or tool is None else concat(rel, tool)
+            if (self.tool is None or self.mover_floating) and self.poses[k] is not None:
+                self.floating = self.floating | {k}
             self._flush(k)
         self.attached = {}
         self.held = None
@@ -123,6 +133,7 @@ class Model:
     def forget_mover(self) -> None:
         """The mover ends at a pose known only at run time."""
         self.tool = None
+        self.mover_floating = False
 
     def _flush(self, key: str) -> None:
         """Write the composed move of ``key`` since its last entry (§4.2.1 *transf-histo*)."""
@@ -148,12 +159,12 @@ class Model:
         """The model after paths ending in ``self`` and ``other``: what differs becomes unknown. Solids
         moving with the tool are compared by their pose relative to it (a grasp is rigid)."""
         out = self.copy()
-        corrected = self.corrected | other.corrected
+        floating = self.floating | other.floating
         for k in set(self.poses) | set(other.poses):
             if not same_pose(self.poses.get(k), other.poses.get(k)):
-                # a solid CORRIGER corrects is known up to its run-time correction: the pose of one path
-                # stands for it (its contact parameters), and targets on it follow its run-time model
-                keep = k in corrected and self.poses.get(k) is not None and other.poses.get(k) is not None
+                # a floating solid is known up to what the run finds: the pose of one path stands for it
+                # (its contact parameters), and targets on it follow its run-time model
+                keep = k in floating and self.poses.get(k) is not None and other.poses.get(k) is not None
                 out.poses[k] = self.poses[k] if keep else None
         for k in set(self.attached) | set(other.attached):
             if not same_pose(self.attached.get(k), other.attached.get(k)):
@@ -163,11 +174,13 @@ class Model:
         if self.held != other.held:  # the checker rejects programs where this matters
             out.held = self.held or other.held
         out.groups = self.groups | other.groups
-        out.corrected = self.corrected | other.corrected
+        out.floating = self.floating | other.floating
+        out.mover_floating = self.mover_floating or other.mover_floating
         return out
 
     def same(self, other: Model) -> bool:
-        return same_pose(self.tool, other.tool) and self.held == other.held and self.corrected == other.corrected and \
+        return same_pose(self.tool, other.tool) and self.held == other.held and self.floating == other.floating and \
+            self.mover_floating == other.mover_floating and \
             set(self.poses) == set(other.poses) and set(self.attached) == set(other.attached) and \
             all(same_pose(self.poses[k], other.poses[k]) for k in self.poses) and \
             all(same_pose(self.attached[k], other.attached[k]) for k in self.attached)

@@ -714,6 +714,12 @@ class _Builder(Transformer):
     def incertitude(self, c):
         return ast.WIncertitude(c[2], c[3], span=self._span(c[0], c[-1]))
 
+    def loop_bound(self, c):
+        return ast.WLoopBound(c[2], span=self._span(c[0], c[-1]))
+
+    def collision(self, c):
+        return ast.WCollision(c[2], span=self._span(c[0], c[-1]))
+
     def config(self, c):
         return ast.WConfig(self._name(c[2]), tuple(c[4:-2]), span=self._span(c[0], c[-1]))
 

@@ -215,7 +215,8 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
 
 
 def compile_program(path: Path, *, target: str | None = "lm", world: Path | None = None, emit_src: bool = False,
-                    source: SourceFile | None = None, out_dir: Path | None = None) -> Result:
+                    source: SourceFile | None = None, out_dir: Path | None = None,
+                    max_iterations: int | None = None) -> Result:
     """Check a program, lower it to the IR and emit ``target`` (``Result.output``); with ``target=None``,
     stop after lowering (``Result.ir``). ``out_dir`` is where the output goes: the files it names (the
     world) are named relative to it (default: relative to the program)."""
@@ -233,7 +234,7 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
     diags.extend(result.diagnostics)
     stage = "lowering"
     try:
-        result.ir = lower(result.typed, diags)
+        result.ir = lower(result.typed, diags, max_iterations=max_iterations)
         if not diags.has_errors:
             ir_module.verify(result.ir)
         if not diags.has_errors and target is not None:

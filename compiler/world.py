@@ -39,6 +39,9 @@ TOL_MM = 1e-6
 # aliases the finished geometry of what they name.
 _EDGE_ENDS, _FACES_FROM_EDGES, _ALIASES = 0, 1, 2
 DEFAULT_UNCERTAINTY = (1.0, 1.0)  # mm, degrees (SPEC §3.4)
+DEFAULT_MAX_ITERATIONS = 100  # a TANTQUE stops the program after this many iterations
+MAX_MAX_ITERATIONS = 1_000_000
+DEFAULT_COLLISION = 30.0  # N: twice the contact threshold of the contact functions (15 N, thesis §4.3.1)
 
 
 class Kind(str, Enum):
@@ -247,6 +250,8 @@ class World(Namespace):
     entity_list: list[Entity]
     robot: Robot
     uncertainty: tuple[float, float] = DEFAULT_UNCERTAINTY  # mm, degrees
+    max_iterations: int = DEFAULT_MAX_ITERATIONS  # (TANTQUE-MAX n): a TANTQUE stops the program after n
+    collision_threshold: float = DEFAULT_COLLISION  # N, (SEUIL-COLLISION n): an unexpected contact in a transfer
 
     def __post_init__(self) -> None:
         Namespace.__init__(self, self.entity_list)
@@ -385,6 +390,10 @@ class _WorldBuilder:
         robot_form = None
         uncertainty = DEFAULT_UNCERTAINTY
         seen_unc: ast.WIncertitude | None = None
+        seen_bound: ast.WLoopBound | None = None
+        max_iterations = DEFAULT_MAX_ITERATIONS
+        seen_collision: ast.WCollision | None = None
+        collision = DEFAULT_COLLISION
         forms = self.wf.forms if self.wf is not None else ()
         for form in forms:
             if isinstance(form, ast.WRobot):
@@ -408,6 +417,28 @@ class _WorldBuilder:
                     if pos < 0 or ang < 0:
                         raise self._error("E601", "uncertainties cannot be negative", form.span)
                     uncertainty = (pos, ang)
+                elif isinstance(form, ast.WLoopBound):
+                    if seen_bound is not None:
+                        self.diags.error("E604", "TANTQUE-MAX given twice", form.span,
+                                         labels=[Label(seen_bound.span, "first given here")])
+                        continue
+                    seen_bound = form
+                    n = self.num(form.value)
+                    if not (n >= 1 and float(n).is_integer() and n <= MAX_MAX_ITERATIONS):
+                        raise self._error("E601", f"TANTQUE-MAX is a whole number of iterations from 1 to "
+                                          f"{MAX_MAX_ITERATIONS}, not {n:g}", form.span)
+                    max_iterations = int(n)
+                elif isinstance(form, ast.WCollision):
+                    if seen_collision is not None:
+                        self.diags.error("E604", "SEUIL-COLLISION given twice", form.span,
+                                         labels=[Label(seen_collision.span, "first given here")])
+                        continue
+                    seen_collision = form
+                    n = self.num(form.value)
+                    if not 0 < n <= 250:
+                        raise self._error("E601", f"SEUIL-COLLISION is a force in newtons above 0 and at most the "
+                                          f"wrist's 250 N limit, not {n:g}", form.span)
+                    collision = float(n)
                 elif isinstance(form, ast.WConfig):
                     self._config(form)
                 elif not isinstance(form, ast.WRobot):
@@ -422,7 +453,8 @@ class _WorldBuilder:
                 resolve_later()
             except LanguageError as e:
                 self.diags.items.append(e.diagnostic)
-        world = World(self.wf.source if self.wf else None, self.base_dir, self.entities, robot, uncertainty)
+        world = World(self.wf.source if self.wf else None, self.base_dir, self.entities, robot, uncertainty,
+                      max_iterations, collision)
         if not self.diags.has_errors:
             self._check_configs(world)
         return world

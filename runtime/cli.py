@@ -62,6 +62,12 @@ def _displacement(text: str):
     return name, d
 
 
+def _iterations(text: str) -> int:
+    from lmobj.compiler.cli import _iterations as parse
+
+    return parse(text)
+
+
 def add_arguments(p) -> None:
     p.add_argument("file", type=Path, help="the program: FILE.lmo (compiled now), FILE.json (lmobjc --target ir) "
                                           "or FILE.lm (an LM program)")
@@ -70,8 +76,11 @@ def add_arguments(p) -> None:
     p.add_argument("--report", type=Path, metavar="RUN.json", help="write the run report (JSON), even on failure")
     p.add_argument("--history", type=Path, metavar="FILE", help="write the measured model-update history")
     p.add_argument("--uncertainty", type=parse_uncertainty, default=(0.0, 0.0), metavar="POS_MM,ANG_DEG",
-                   help="displace the true poses of the non-robot solids from the model by up to POS_MM in "
-                        "their support's plane and ANG_DEG about the vertical (default 0,0)")
+                   help="displace the true poses of the non-robot solids from the model in all six degrees of "
+                        "freedom: by up to POS_MM in any direction and ANG_DEG about any axis (default 0,0)")
+    p.add_argument("--grasp-error", type=parse_uncertainty, default=(0.0, 0.0), metavar="MM,DEG",
+                   help="each grasp holds the part off by up to MM in the gripper's plane and DEG about its axis "
+                        "(default 0,0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the displacement and the sensor noise")
     p.add_argument("--noise", type=_non_negative, default=0.0, metavar="N",
                    help="standard deviation of the sensor noise: N on the forces, N/10 N·m on the moments "
@@ -82,6 +91,9 @@ def add_arguments(p) -> None:
     p.add_argument("--acceleration", type=_positive, default=None, metavar="RAD_S2",
                    help="joint acceleration limit of transfers, rad/s² (m/s² for prismatic joints), scaled by "
                         "the move's speed like the URDF's velocity limits (default 4)")
+    p.add_argument("--max-iterations", type=_iterations, metavar="N",
+                   help="FILE.lmo: a TANTQUE stops the program after N iterations (default: the world's "
+                        "TANTQUE-MAX, 100); a compiled FILE.json or FILE.lm has its own")
     p.add_argument("--trials", type=int, metavar="N", help="run seeds 0…N−1 and print a success table")
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes for --trials (default 1)")
     p.add_argument("--model-dir", type=Path, metavar="DIR",
@@ -98,7 +110,7 @@ def _load(args):
 
     from .load import load
 
-    loaded = load(args.file, args.world)
+    loaded = load(args.file, args.world, max_iterations=args.max_iterations)
     if loaded.diagnostics:
         if args.diagnostics_format == "json":
             sys.stdout.write(render_json(loaded.diagnostics))
@@ -117,7 +129,7 @@ def _one(args, loaded, seed: int):
     from .run import execute_loaded
 
     options = Options(uncertainty=args.uncertainty, seed=seed, noise=args.noise, gui=args.gui,
-                      displace=tuple(args.displace))
+                      displace=tuple(args.displace), grasp_error=args.grasp_error)
     if args.acceleration is not None:
         options.acceleration = args.acceleration
     model_dir = args.model_dir if args.model_dir is not None else args.file.parent
@@ -170,6 +182,8 @@ def _check_paths(args) -> str | None:
 
     if args.file.suffix.lower() == ".lmw":
         return f"{args.file} is a world file: run a program (.lmo, .json or .lm) with it (--world)"
+    if args.max_iterations is not None and kind_of(args.file) != "lmo":
+        return "--max-iterations applies to an LM-OBJ program (.lmo): a compiled program carries its own bound"
     if kind_of(args.file) is None:
         return f"{args.file}: lmobj run takes an LM-OBJ program (.lmo), an IR file (.json) or an LM program (.lm)"
     for option, path in (("--report", args.report), ("--history", args.history), ("--rerun", args.rerun),
@@ -223,7 +237,7 @@ def _trial(payload):
     if key not in _compiled:
         from .load import load
 
-        _compiled[key] = load(args.file, args.world)
+        _compiled[key] = load(args.file, args.world, max_iterations=args.max_iterations)
     report = _one(args, _compiled[key], seed)
     failure = report.failure or {}
     return seed, report.status, failure.get("message"), failure.get("line")

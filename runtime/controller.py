@@ -43,6 +43,8 @@ FINE_STEP_DEG = 0.5
 FINE_MOVE_MM = 0.1  # fine-speed Cartesian moves (CORRIGER, SUPPRIMER-C, backing off a contact)
 GRIPPER_STEPS = 150  # 0.3 s to open or close
 FORCE_LIMIT = 250.0  # N
+COLLISION_MARGIN = 3.0  # N: a transfer's force must grow by more than this past its start to be a collision
+ARRIVAL_MM, ARRIVAL_DEG = 0.5, 0.5  # a transfer ends this close to its target at least (or INCERTITUDE)
 
 
 @dataclass
@@ -53,6 +55,7 @@ class Options:
     acceleration: float = ACCELERATION
     gui: bool = False
     displace: tuple = ()  # (solid, (dx, dy, dz) mm): move a solid's true pose on top of the uncertainty
+    grasp_error: tuple[float, float] = (0.0, 0.0)  # mm, degrees: the part off in the gripper at each grasp
 
 
 class OptionError(ValueError):
@@ -132,15 +135,28 @@ def pose_json(p: Pose | None) -> dict | None:
     return {"position": [round(float(v), 6) for v in p.t], "quaternion": [round(float(v), 8) for v in p.quaternion()]}
 
 
+def _unit(rng: np.random.Generator) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / float(np.linalg.norm(v))
+
+
 def displaced(pose: Pose, rng: np.random.Generator, pos_mm: float, ang_deg: float) -> Pose:
-    """``pose`` moved by at most ``pos_mm`` in the horizontal plane and turned by at most ``ang_deg``
-    about the vertical through its origin (solids stand on their supports: their uncertainty is in the
-    support's plane)."""
-    phi = rng.uniform(0.0, 2.0 * math.pi)
-    r = rng.uniform(0.0, pos_mm)
+    """``pose`` in all six degrees of freedom: moved by a length uniform in [0, ``pos_mm``] along a
+    direction uniform on the sphere (x, y and z), and turned by an angle uniform in [−``ang_deg``,
+    ``ang_deg``] about an axis uniform on the sphere through its origin. A movable part displaced into
+    or above its support settles on it before the program starts."""
+    d, r = _unit(rng), rng.uniform(0.0, pos_mm)
+    axis, angle = _unit(rng), math.radians(rng.uniform(-ang_deg, ang_deg))
+    return Pose(axis_angle_to_matrix(axis, angle) @ pose.R, pose.t + r * d)
+
+
+def grasp_shift(rng: np.random.Generator, pos_mm: float, ang_deg: float) -> Pose:
+    """A grasp error, in the tool frame: the part slid in the gripper by a length uniform in [0,
+    ``pos_mm``] in a uniform direction of the tool's x-y plane and turned by an angle uniform in
+    [−``ang_deg``, ``ang_deg``] about the tool's z (between the fingers: not into the part's support)."""
+    phi, r = rng.uniform(0.0, 2.0 * math.pi), rng.uniform(0.0, pos_mm)
     angle = math.radians(rng.uniform(-ang_deg, ang_deg))
-    R = axis_angle_to_matrix([0.0, 0.0, 1.0], angle)
-    return Pose(R @ pose.R, pose.t + np.array([r * math.cos(phi), r * math.sin(phi), 0.0]))
+    return Pose(axis_angle_to_matrix([0.0, 0.0, 1.0], angle), np.array([r * math.cos(phi), r * math.sin(phi), 0.0]))
 
 
 def true_poses(world, options: Options, rng: np.random.Generator) -> dict[str, Pose]:
@@ -239,7 +255,10 @@ class Controller:
 
     def transfer(self, targets: list[Pose] | None, mode: str, speed: float, q_goal=None) -> None:
         """A timed move through ``targets`` (tool poses; the last is the goal), or to joints ``q_goal``;
-        the sensor is read every control step on the way."""
+        the sensor is read every control step on the way. A transfer expects no contact: a force above
+        the world's collision threshold (SEUIL-COLLISION, 30 N), beyond what was read when the move
+        started (a contact it moves away from), stops the program, as an industrial controller's
+        collision detection does; so does a move that ends away from its target (it was blocked)."""
         if q_goal is not None:
             waypoints = [self.q_cmd, q_goal]
         else:
@@ -250,17 +269,36 @@ class Controller:
         v = self.arm.velocity * speed
         a = np.full(self.arm.dof, self.options.acceleration * speed)
         qs, qds = time_path(waypoints, v, a, TIME_STEP)
+        start = float(np.linalg.norm(self.wrench[:3]))
         for i, (q, qd) in enumerate(zip(qs, qds), start=1):
             self.sim.command(q, qd)
             self.sim.step(1)
             if i % SETTLE == 0:
-                self.sense()
+                self._collision(self.sense(), start)
         self.q_cmd = np.asarray(waypoints[-1], float)
         self.tool_cmd = targets[-1] if q_goal is None else self.arm.fk(self.q_cmd)
         self.sim.command(self.q_cmd)
         for _ in range(2):  # let it come to rest
             self.sim.step(SETTLE)
-            self.sense()
+            self._collision(self.sense(), start)
+        self._arrived()
+
+    def _collision(self, w: np.ndarray, start: float) -> None:
+        force = float(np.linalg.norm(w[:3]))
+        limit = self.world.collision_threshold
+        if force > limit and force > start + COLLISION_MARGIN:
+            raise self.failure(f"an unexpected contact: the wrist read {force:.0f} N during a transfer (collision "
+                               f"threshold {limit:g} N)")
+
+    def _arrived(self) -> None:
+        """A move ends at its target, within the world's INCERTITUDE (else something blocked it)."""
+        pos_mm, ang_deg = self.world.uncertainty
+        tool = self.measured_tool()
+        dist = float(np.linalg.norm(tool.t - self.tool_cmd.t))
+        cos = max(-1.0, min(1.0, (float(np.trace(tool.R.T @ self.tool_cmd.R)) - 1.0) / 2.0))
+        ang = math.degrees(math.acos(cos))
+        if dist > max(pos_mm, ARRIVAL_MM) or ang > max(ang_deg, ARRIVAL_DEG):
+            raise self.failure(f"the move ended {dist:.2f} mm and {ang:.2f}° from its target (blocked?)")
 
     def fine_path(self, target: Pose, stop=None, step_mm: float = FINE_STEP_MM, step_deg: float = FINE_STEP_DEG):
         """Go to ``target`` in small steps; ``stop(wrench)`` true ends the move early (returns True)."""
@@ -310,8 +348,12 @@ class Controller:
             self.sense()
 
     def attach(self, obj: str, to: str | None) -> None:
-        """Weld ``obj`` at its current pose to the gripper (``to`` None: a grasp) or to solid ``to``."""
-        self.sim.attach(obj, to)
+        """Weld ``obj`` at its current pose to the gripper (``to`` None: a grasp, off by ``--grasp-error``)
+        or to solid ``to``."""
+        shift = None
+        if to is None and any(self.options.grasp_error):
+            shift = grasp_shift(self.rng, *self.options.grasp_error)
+        self.sim.attach(obj, to, shift=shift, tool2world=self.measured_tool())
 
     def detach(self, obj: str) -> None:
         self.sim.detach(obj)

@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -323,7 +322,7 @@ class Executor:
         tool = ctl.tool_cmd
         if n.rotation:
             point = np.asarray(self.value(n.point), float) if n.point is not None else np.zeros(3)
-            R = axis_angle_to_matrix(tool.R @ d, math.radians(amplitude))
+            R = axis_angle_to_matrix(tool.R @ d, amplitude)  # radians
             c = tool.apply(point)
             target = Pose(R @ tool.R, R @ (tool.t - c) + c)
         else:

@@ -48,10 +48,12 @@ def kind_of(path: Path) -> str | None:
     return KINDS.get(path.suffix.lower())
 
 
-def load(path: Path, world: Path | None = None) -> Loaded:
+def load(path: Path, world: Path | None = None, *, max_iterations: int | None = None) -> Loaded:
+    """``max_iterations``: the TANTQUE bound an LM-OBJ program is compiled with (the compiled inputs
+    carry their own)."""
     kind = kind_of(path)
     if kind == "lmo":
-        r = compile_program(path, target=None, world=world)
+        r = compile_program(path, target=None, world=world, max_iterations=max_iterations)
         return Loaded("lmo", r.diagnostics, ir=r.ir if r.ok else None, world=r.world, internal_error=r.internal_error)
     if kind == "ir":
         return _load_ir(path, world)

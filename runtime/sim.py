@@ -33,7 +33,8 @@ FRICTION = 0.3
 CONTACT_STIFFNESS = 5.0e4  # N/m per body
 CONTACT_DAMPING = 1.0e3  # N·s/m
 TIME_STEP = 1.0 / 500.0  # s
-SOLVER_ITERATIONS = 80
+SOLVER_ITERATIONS = 120
+CONSTRAINT_ERP = 0.8  # joints and welds: with 120 iterations a grasp slips 0.011 mm and turns 0.05° under 50 N
 WELD_FORCE = 5.0e4  # N: the most a grasp or ASSEMBLER weld transmits
 
 
@@ -94,7 +95,9 @@ class SimWorld:
         p.resetSimulation(physicsClientId=client)
         p.setGravity(0, 0, -9.81, physicsClientId=client)
         p.setTimeStep(TIME_STEP, physicsClientId=client)
-        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, physicsClientId=client)
+        # the grasp is the rigid link of thesis §4.1.1: stiff constraints (erp) and enough solver iterations
+        # that a weld does not yield under the loads of a contact (tests/test_runtime.py measures it)
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, erp=CONSTRAINT_ERP, physicsClientId=client)
         self.bodies: dict[str, Body] = {}
         tool = world.robot.tool
         for solid in world.solids:
@@ -276,12 +279,18 @@ class SimWorld:
         st = self.p.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=self.client)
         return from_bullet(st[0], st[1])
 
-    def attach(self, obj: str, to: str | None) -> None:
-        """Weld ``obj`` at its current relative pose to the tool link (``to`` None) or to solid ``to``."""
+    def attach(self, obj: str, to: str | None, *, shift: Pose | None = None, tool2world: Pose | None = None) -> None:
+        """Weld ``obj`` at its current relative pose to the tool link (``to`` None) or to solid ``to``.
+        ``shift`` (a grasp error, in the tool frame ``tool2world``) first moves the part in the gripper."""
         p, cid = self.p, self.client
         cons = None
         if obj in self.bodies and (to is None or to in self.bodies):  # a solid without components has no body
             child = self.bodies[obj]
+            if shift is not None and tool2world is not None:
+                part = self.solid_pose(obj)  # tool · shift · (part in the tool)
+                moved = concat(concat(concat(part, tool2world.inverse()), shift), tool2world)
+                pos, orn = to_bullet(concat(child.com2solid, moved))
+                p.resetBasePositionAndOrientation(child.uid, pos, orn, physicsClientId=cid)
             if to is None:
                 parent_uid, parent_link = self.robot.uid, self.robot.tool_link
             else:

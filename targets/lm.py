@@ -392,7 +392,8 @@ class _Writer:
             self.say(f"{before} := ROBOT ;")
         if n.rotation:
             self.say(f"LIER nvrep A ROBOT PAR TRANSLAT({p}, NORME({p})) ;")
-            self.say(f"DEPLACER nvrep DE ROT({d}, {a}) ;")
+            degrees = num(amplitude * RAD) if known else f"({a} * {num(RAD)})"  # ROT takes degrees
+            self.say(f"DEPLACER nvrep DE ROT({d}, {degrees}) ;")
             self.say("DELIER nvrep ;")
         else:
             self.say(f"DEPLACER ROBOT DE TRANSLAT({d}, {a}) ;")

@@ -27,7 +27,7 @@ def run(*args: str, cwd: Path = ROOT, tool: str = "lmobjc", input: str | None = 
 def test_check_ok():
     r = run("--check", str(ANNEXE))
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith(f"ok: {ANNEXE} (9 instructions, world ")
+    assert r.stdout.startswith(f"ok: {ANNEXE} (10 instructions, world ")
     assert r.stderr == ""
 
 
@@ -323,7 +323,7 @@ def test_program_from_standard_input():
     assert body(r.stdout) == body(run(str(ANNEXE)).stdout)
     r = run("--check", "-", input=text, cwd=ANNEXE.parent)  # (INIT-GEO "annexe-a.lmw") from the current folder
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("ok: <stdin> (9 instructions, world annexe-a.lmw)")
+    assert r.stdout.startswith("ok: <stdin> (10 instructions, world annexe-a.lmw)")
 
 
 def test_init_geo_of_standard_input_is_relative_to_the_current_folder(tmp_path):
@@ -331,7 +331,7 @@ def test_init_geo_of_standard_input_is_relative_to_the_current_folder(tmp_path):
     r = run("--check", "-", input=text, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     r = run("--check", "-", input=text, cwd=tmp_path)
-    assert r.returncode == 1 and r.stderr.startswith("<stdin>:4:11: error[E605]: world file "
+    assert r.returncode == 1 and r.stderr.startswith("<stdin>:6:11: error[E605]: world file "
                                                      "`examples/annexe-a/annexe-a.lmw` not found")
 
 
@@ -353,7 +353,7 @@ def test_output_dash_is_standard_output(tmp_path):
 def test_lmobj_check_reads_standard_input():
     r = run("check", "-", str(WORLD), input=ANNEXE.read_text(encoding="utf-8"), cwd=ANNEXE.parent, tool="lmobj")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.splitlines()[0].startswith("ok: <stdin> (9 instructions")
+    assert r.stdout.splitlines()[0].startswith("ok: <stdin> (10 instructions")
     r = run("check", "-", "-", tool="lmobj")
     assert r.returncode == 2 and "standard input" in r.stderr
 
@@ -448,5 +448,5 @@ def test_standard_input_does_not_pick_a_world_from_the_current_folder(tmp_path):
     r = run("--check", "-", input=text, cwd=tmp_path)
     assert r.returncode == 1
     assert [line for line in r.stderr.splitlines() if "error[" in line] == \
-        ["<stdin>:4:26: error[E605]: no world file found, so the names of this program are unknown"]
+        ["<stdin>:6:26: error[E605]: no world file found, so the names of this program are unknown"]
     assert "standard input" in r.stderr and "other.lmw" not in r.stderr

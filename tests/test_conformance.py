@@ -75,9 +75,9 @@ def test_lm_and_ir_end_the_same(program, seed, tmp_path):
 
 
 def test_goujon_lm_loop_converges_under_uncertainty_as_the_ir_does(tmp_path):
-    """The peg lands on the chamfer (seed 2): the LM corrects the plate's frame and the targets on it,
+    """The peg lands on the chamfer (seed 3): the LM corrects the plate's frame and the targets on it,
     so its loop converges, with the IR's corrections."""
-    ir, lm = run_both(EXAMPLES / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=2)
+    ir, lm = run_both(EXAMPLES / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=3)
     assert ir.status == lm.status == "ok", (ir.failure, lm.failure)
     corrections = [r for r in ir.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
     assert corrections
@@ -87,9 +87,9 @@ def test_goujon_lm_loop_converges_under_uncertainty_as_the_ir_does(tmp_path):
 
 
 def test_a_failure_stops_both_at_the_same_line(tmp_path):
-    """The corner 20 mm lower than the model: the first contact (line 8) finds nothing in both."""
+    """The corner 20 mm lower than the model: the first contact (line 11) finds nothing in both."""
     ir, lm = run_both(EXAMPLES / "annexe-a" / "simplifie.lmo", tmp_path, displace=(("coin", (0.0, 0.0, -20.0)),))
-    assert ir.status == "failed" and ir.failure["line"] == 8
+    assert ir.status == "failed" and ir.failure["line"] == 11
     assert "no contact within dis-max" in lm.failure["message"] and lm.failure["instr"] == "ECHEC"
     assert_conform(ir, lm)
 

@@ -71,7 +71,7 @@ def test_bad_and_fixed_examples(code, tmp_path):
 
 
 #: codes of the lower pass and the targets: their examples are compiled, not only checked
-LOWERING = {"E901", "E903", "E904", "E905", "W006"}
+LOWERING = {"E901", "E903", "E904", "E905", "E907", "W006", "W007"}
 LISP = re.compile(r"```lisp\n(.*?)```", re.S)
 
 

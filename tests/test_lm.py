@@ -366,9 +366,9 @@ def test_a_failed_lm_run_names_the_lm_line_and_the_source_line(tmp_path):
     assert r.returncode == 0, r.stderr
     p = _lmobj("run", str(out), "--displace", "coin=0,0,-20")
     assert p.returncode == 3, p.stderr
-    line = next(n for n, text in enumerate(out.read_text().splitlines(), start=1) if "ECHEC(8," in text)
-    assert (f"{out}:{line}:" in p.stderr and "error: ECHEC(8): contact (face-F1 SUR face-B1): no contact within "
-            "dis-max 4.0 mm along +z" in p.stderr and "(source line 8)" in p.stderr), p.stderr
+    line = next(n for n, text in enumerate(out.read_text().splitlines(), start=1) if "ECHEC(11," in text)
+    assert (f"{out}:{line}:" in p.stderr and "error: ECHEC(11): contact (face-F1 SUR face-B1): no contact within "
+            "dis-max 6.0 mm along +z" in p.stderr and "(source line 11)" in p.stderr), p.stderr
 
 
 @pytest.mark.parametrize("content,message", [

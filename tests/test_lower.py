@@ -97,8 +97,9 @@ def test_annexe_a_planner_contact_parameters_by_hand():
     the world file's numbers, step by step, with the nominal outcome of each step."""
     ir = ir_of(ANNEXE / "planifie.lmo")
     got = contacts(ir)
-    assert [c["line"] for c in got] == [9, 11, 14, 17, 20, 23]
+    assert [c["line"] for c in got] == [12, 14, 17, 20, 23, 26]
     FLIP = rx(180)  # the tool frame is r-prise0: 20 mm above the cube's centre, z into the cube
+    DEG = math.radians(1.0)  # the angular INCERTITUDE: dis-max is twice the way to the contact plus it
     grasp = np.array([0.0, 0.0, 20.0])
     P1, P2, P3 = np.array([-20.0, -20, -20]), np.array([-20.0, 20, -20]), np.array([20.0, -20, 20])
 
@@ -130,33 +131,31 @@ def test_annexe_a_planner_contact_parameters_by_hand():
     z1 = (c + R @ P1)[2]
     seek = tool(np.array([0.0, 0, -1]), R)
     assert 4.0 < math.degrees(math.acos(seek[2])) < 5.0
-    approach = ir["instructions"][[n["line"] for n in ir["instructions"]].index(9)]
+    approach = ir["instructions"][[n["line"] for n in ir["instructions"]].index(12)]
     assert approach["node"] == "MoveFrame" and approach["speed"] == 0.2 and approach["mode"] == "CARTESIEN"
     assert np.allclose(approach["relative"]["position"], seek * z1 - [0, 0, 2.0], atol=1e-6)
-    expect(got[0], "point-plane", [0, 0, 1], "Fz", -15.0, 2 * 2.0)  # Fz, moving along +z of the tool
+    expect(got[0], "point-plane", [0, 0, 1], "Fz", -15.0, 2 * (2.0 + 1.0))  # Fz, moving along +z of the tool
     c = c - [0, 0, z1]
     # step 3: about the axis through P1 along V2 = (-1 0 0) until A1 (P2 → P1) is horizontal
     p1 = c + R @ P1
     d = R @ (P1 - P2)
     phi = math.atan(-d[2] / d[1])  # about +x: (Rx(φ) d)_z = sin φ d_y + cos φ d_z = 0
     assert abs(math.degrees(phi)) < 5
-    expect(got[1], "line-plane", axis_of(tool(np.array([0.0, 0, -1]), R)), "Fz", -15.0, 2 * abs(phi), irot=5,
+    expect(got[1], "line-plane", axis_of(tool(np.array([0.0, 0, -1]), R)), "Fz", -15.0, 2 * (abs(phi) + DEG),
+           irot=5,
            keep=[("Fz", -15.0)])  # translation on Z, the line's main component Y
     # the axis is oriented so that the contact is made turning positively about it (V2 by -φ)
     assert np.allclose(got[1]["rotation"]["axis"], np.sign(-phi) * tool(np.array([-1.0, 0, 0]), R), atol=1e-6)
     assert np.allclose(got[1]["rotation"]["point"], tool_point(P1), atol=1e-6)
-    # the model follows TR1, the solver's motion for (arête-A1 SUR face-B1) alone (SPEC §4): the least
-    # rotation that lays A1 on B1 (about d × its projection), about P1, the edge's point nearest to
-    # where its line meets the plane; SUIVANT only says how the robot gets there
-    flat = np.array([d[0], d[1], 0.0])
-    axis = np.cross(d, flat)
-    Q = rodrigues(axis, math.acos(np.dot(d, flat) / np.linalg.norm(d) / np.linalg.norm(flat)))
+    # the model ends where the robot ends (thesis §4.3.2): turned about the imposed axis, through P1
+    # along V2, by φ (P1 stays on B1, the kept contact)
+    Q = rodrigues(np.array([1.0, 0, 0]), phi)
     R, c = Q @ R, p1 + Q @ (c - p1)
     # step 4: about the axis through P1 along A1 until F1 (normal -z of the cube) faces down
     p1, a1 = c + R @ P1, R @ (P1 - P2) / 40
     n = R @ np.array([0.0, 0, -1])
     psi = math.atan2(np.dot(np.cross(n, [0, 0, -1]), a1), np.dot(n, [0, 0, -1]))
-    expect(got[2], "plane-plane", axis_of(tool(np.array([0.0, 0, -1]), R)), "Fz", -15.0, 2 * abs(psi),
+    expect(got[2], "plane-plane", axis_of(tool(np.array([0.0, 0, -1]), R)), "Fz", -15.0, 2 * (abs(psi) + DEG),
            keep=[("Fz", -15.0)])
     assert np.allclose(got[2]["rotation"]["axis"], np.sign(psi) * tool(a1, R), atol=1e-6)
     assert np.allclose(got[2]["rotation"]["point"], tool_point(P1), atol=1e-6)
@@ -169,14 +168,14 @@ def test_annexe_a_planner_contact_parameters_by_hand():
     seek = tool(np.array([-1.0, 0, 0]), R)
     assert 3.0 < math.degrees(math.acos(-seek[0])) < 3.2
     along = R @ FLIP @ np.array([-1.0, 0, 0])  # the tool's -x in the corner's frame
-    expect(got[3], "line-plane", [-1, 0, 0], "Fx", 15.0, 2 * x2 / abs(along[0]), irot=1,
+    expect(got[3], "line-plane", [-1, 0, 0], "Fx", 15.0, 2 * (x2 / abs(along[0]) + 1.0), irot=1,
            keep=[("Fz", -15.0)])  # on X, line Z
-    c = c - [x2, 0, 0]
+    c = c + along * (x2 / abs(along[0]))  # the model goes where the robot goes: along the tool's -x
     # step 6: about the vertical axis A2 through P2 until F2 (normal -x of the cube) faces B2
     p2 = c + R @ P2
     n = R @ np.array([-1.0, 0, 0])
     omega = math.atan2(np.cross(n, [-1, 0, 0])[2], np.dot(n, [-1, 0, 0]))
-    expect(got[4], "plane-plane", axis_of(tool(np.array([-1.0, 0, 0]), R)), "Fx", 15.0, 2 * abs(omega),
+    expect(got[4], "plane-plane", axis_of(tool(np.array([-1.0, 0, 0]), R)), "Fx", 15.0, 2 * (abs(omega) + DEG),
            keep=[("Fz", -15.0), ("Fx", 15.0)])
     assert np.allclose(got[4]["rotation"]["axis"], np.sign(omega) * tool(np.array([0.0, 0, 1]), R), atol=1e-6)
     assert np.allclose(got[4]["rotation"]["point"], tool_point(P2), atol=1e-6)
@@ -185,7 +184,7 @@ def test_annexe_a_planner_contact_parameters_by_hand():
     assert np.allclose(R, np.eye(3), atol=1e-9)
     # step 7: along A1, now (0 -1 0), until P3 touches the wall B3 (y = 0)
     y3 = (c + R @ P3)[1]
-    expect(got[5], "point-plane", tool(np.array([0.0, -1, 0]), R), "Fy", -15.0, 2 * y3,
+    expect(got[5], "point-plane", tool(np.array([0.0, -1, 0]), R), "Fy", -15.0, 2 * (y3 + 1.0),
            keep=[("Fz", -15.0), ("Fx", 15.0)])
     c = c - [0, y3, 0]
     assert np.allclose(c, [20, 20, 20], atol=1e-9)
@@ -195,7 +194,8 @@ def test_annexe_a_planner_lm_calls():
     lm = lm_of(ANNEXE / "planifie.lmo")
     calls = [line.strip().split("(")[0].replace("iret := ", "") for line in lm.splitlines() if "iret :=" in line]
     # the translations are near tool axes: the thesis's functions; the imposed rotations need fcorr
-    assert calls == ["fcorf", "fcorr", "fcorr", "ctctdrpl", "fcorr", "ctcptpl"]
+    # (the first contact's approach is guarded by the contact: dplgarde)
+    assert calls == ["dplgarde", "fcorf", "fcorr", "fcorr", "ctctdrpl", "fcorr", "ctcptpl"]
     assert lm.count("SI iret = 0 ALORS ECHEC(") == 6  # a check after every contact call
 
 
@@ -289,11 +289,12 @@ def test_chamfer_loop_keeps_its_structure_with_run_time_verify_and_sensor_correc
     (cond,) = loop["body"]
     assert cond["node"] == "Cond" and len(cond["clauses"]) == 2
     clause, otherwise = cond["clauses"]
-    # SINON (our addition): push on to the bottom, an absolute target since the guarded moves before it
-    # leave the pose unknown
+    # SINON (our addition): ease the peg off the wall and go on down, guarded, to an absolute target
+    # (the guarded moves before it leave the pose unknown)
     assert otherwise["test"] is None
-    (push,) = otherwise["body"]
-    assert push["node"] == "MoveFrame" and push["target"] is not None and not push["guards"]
+    ease, push = otherwise["body"]
+    assert ease["node"] == "Correct" and ease["corrects"] == ["plaque"]
+    assert push["node"] == "MoveFrame" and push["target"] is not None and push["guards"]
     assert [r["relation"] for r in clause["test"]["verify"]] == ["(bout-goujon SUR zone-chanfrein)"]
     correct, assign, again = clause["body"]
     assert correct["node"] == "Correct" and correct["kind"] == "translation"
@@ -388,11 +389,11 @@ def test_lacher_after_a_branch_that_may_not_have_grasped_is_an_error(tmp_path):
 def test_corriger_with_constant_values_keeps_the_model(tmp_path):
     program = """(SAISIR (r-robot SUR r-prise))
 (CORRIGER (face-F1 SUR dessus) (SUIVANT (0 1 0)) (AMPLITUDE 3))
-(CORRIGER (face-F1 SUR dessus) (SUIVANT ((0 0 0) (0 0 1))) (AMPLITUDE 90))
+(CORRIGER (face-F1 SUR dessus) (SUIVANT ((0 0 0) (0 0 1))) (AMPLITUDE (3.141592653589793 / 2)))
 """
     ir = ir_of(write(tmp_path, WORLD, program))
     bloc = ir["final_model"]["bloc"]
-    # tool on r-prise: tool y = -world y, tool z = -world z; 3 mm along tool y, then 90° about tool z
+    # tool on r-prise: tool y = -world y, tool z = -world z; 3 mm along tool y, then π/2 rad about tool z
     assert np.allclose(bloc["position"], [350, 197, 20], atol=1e-9)
     R = quat_to_matrix(bloc["quaternion"])
     assert np.allclose(R, rz(-90), atol=1e-9)
@@ -421,7 +422,7 @@ def _keep_env() -> dict:
 
 def test_emit_src_comments_name_the_source_line():
     result = compile_program(ANNEXE / "simplifie.lmo", target="lm", emit_src=True)
-    assert "{ ligne 8: (REALISER-C (face-F1 SUR face-B1)) }" in result.output
+    assert "{ ligne 11: (REALISER-C (face-F1 SUR face-B1)) }" in result.output
 
 
 def test_assembled_solids_move_with_the_held_one_and_restore_brings_the_model_back():
@@ -464,9 +465,9 @@ def test_contact_after_a_loop_starts_from_the_last_known_pose(tmp_path):
     assert contact["node"] == "Contact" and body[-2]["node"] == "While"  # no approach move before it
     assert contact["transform_world"] is None and contact["model_after"] is None
     # from the last known pose: lifted 5 mm, then the loop body's correction of 1 mm down (the tool's z
-    # points down), so F1 is 4 mm above the table: seek along +z of the tool, for 2 × 4 mm at most
+    # points down), so F1 is 4 mm above the table: seek along +z of the tool, for 2 × (4 + 1) mm at most
     assert contact["direction"] == [0.0, 0.0, 1.0] and contact["sensor"] == "Fz" and contact["threshold"] == -15.0
-    assert contact["dis_max"] == pytest.approx(8.0)
+    assert contact["dis_max"] == pytest.approx(2 * (4.0 + 1.0))
 
 
 def test_saisir_after_a_branch_that_may_have_grasped_is_an_error(tmp_path):
@@ -475,3 +476,30 @@ def test_saisir_after_a_branch_that_may_have_grasped_is_an_error(tmp_path):
 """
     result = compile_program(write(tmp_path, WORLD, program), target="ir")
     assert [(d.code, d.span.line) for d in result.diagnostics] == [("E301", 2)] and result.output is None
+
+
+def test_corriger_turns_by_its_amplitude_in_radians(tmp_path):
+    """AMPLITUDE of a rotation is in radians (thesis §2.3.4, Annexe B): 0.02 turns the tool 1.146°, in the
+    model, and the LM's ROT (which takes degrees) says 1.145916."""
+    program = "(SAISIR (r-robot SUR r-prise))\n(CORRIGER (face-F1 SUR dessus) (SUIVANT ((0 0 0) (0 0 1))) (AMPLITUDE 0.02))\n"
+    path = write(tmp_path, WORLD, program)
+    ir = ir_of(path)
+    correct = ir["instructions"][-1]
+    assert correct["node"] == "Correct" and correct["kind"] == "rotation"
+    R = np.array(correct["transform_world"])[:3, :3]
+    assert math.degrees(math.acos((np.trace(R) - 1) / 2)) == pytest.approx(math.degrees(0.02), abs=1e-6)
+    assert "DEPLACER nvrep DE ROT(VECT(0.000000, 0.000000, 1.000000), 1.145916) ;" in lm_of(path)
+
+
+def test_the_tantque_bound_comes_from_the_world_or_the_command_line(tmp_path):
+    program = "(I = 0)\n(TANTQUE (I < 10) FAIRE (I = I + 1))\n"
+    path = write(tmp_path, WORLD, program)
+    assert ir_of(path)["instructions"][1]["max_iterations"] == 100
+    write(tmp_path, "(TANTQUE-MAX 7)\n" + WORLD, program)
+    assert ir_of(path)["instructions"][1]["max_iterations"] == 7
+    assert ir_of(path, max_iterations=12)["instructions"][1]["max_iterations"] == 12
+    assert "(nit1 < 12)" in lm_of(path, max_iterations=12) and "'TANTQUE: 12 iterations'" in lm_of(path, max_iterations=12)
+    for bad in ("(TANTQUE-MAX 0)", "(TANTQUE-MAX 2.5)"):
+        write(tmp_path, bad + "\n" + WORLD, program)
+        r = compile_program(path, target="ir")
+        assert [d.code for d in r.diagnostics] == ["E601"], r.diagnostics

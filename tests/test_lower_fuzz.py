@@ -77,7 +77,8 @@ def test_random_programs_compile_without_internal_errors(seed, tmp_path):
         codes = [d.code for d in first.diagnostics]
         assert "E999" not in codes, (target, [d.message for d in first.diagnostics], path.read_text())
         # only the lowering's own refusals may stop a program the checker accepted
-        assert all(c in ("E901", "E903", "W004", "W006") for c in codes if c.startswith(("E9", "W"))), codes
+        assert all(c in ("E901", "E903", "E905", "E907", "W004", "W006", "W007") for c in codes
+                   if c.startswith(("E9", "W"))), codes
         if first.ok:
             assert compile_program(path, world=WORLD, target=target).output == first.output
 

@@ -128,15 +128,19 @@ def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     # the README's main command, from the installed wheel: the LM it writes is the reviewed golden
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     main = re.findall(r"```sh\n(.*?)\n```", readme, re.S)[0]
-    assert main == ("pip install . && lmobjc examples/annexe-a/simplifie.lmo -o simplifie.lm && "
-                    "lmobj run examples/annexe-a/simplifie.lmo")
+    assert main == "pip install . && lmobjc examples/annexe-a/simplifie.lmo -o simplifie.lm && lmobj run simplifie.lm"
     (outside / "examples").symlink_to(EXAMPLES)
     _, compile_cmd, run_cmd = [c.strip().split() for c in main.split("&&")]
     r = subprocess.run([str(bindir / compile_cmd[0]), *compile_cmd[1:]], capture_output=True, text=True,
                        cwd=outside, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     golden = ROOT / "tests" / "golden" / "annexe-a" / "simplifie.lm"
-    assert same_up_to_rounding(golden.read_text(encoding="utf-8"), (outside / "simplifie.lm").read_text(encoding="utf-8"))
+    written = (outside / "simplifie.lm").read_text(encoding="utf-8")
+    # the world it names is relative to where the LM went (the golden's is relative to the program)
+    assert "\nMONDE 'examples/annexe-a/annexe-a.lmw' ;\n" in written
+    assert same_up_to_rounding(golden.read_text(encoding="utf-8").replace("MONDE 'annexe-a.lmw'",
+                                                                         "MONDE 'examples/annexe-a/annexe-a.lmw'"),
+                               written)
     r = subprocess.run([str(bindir / run_cmd[0]), *run_cmd[1:]], capture_output=True, text=True, cwd=outside,
                        timeout=300)  # the installed runtime runs it headless and prints the outcome
     assert r.returncode == 0, r.stdout + r.stderr

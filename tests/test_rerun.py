@@ -106,7 +106,7 @@ def test_a_failed_run_is_readable_and_ends_with_the_failure(runs):
     df = table(ds, ["/log/instructions"], "instruction")
     texts = [t[0] for t in column(df, "/log/instructions", "TextLog:text")]
     levels = [t[0] for t in column(df, "/log/instructions", "TextLog:level")]
-    assert texts[-1].startswith("failed at line 8: REALISER-C: no contact within dis-max 4.0 mm")
+    assert texts[-1].startswith("failed at line 11: REALISER-C: no contact within dis-max 6.0 mm")
     assert levels[-1] == "ERROR" and levels[-2] == "ERROR"  # the failing node's entry, then the outcome
     assert len(texts) == len(report.instructions) + 1
 
@@ -123,7 +123,7 @@ def test_cli_failed_run_still_writes_a_readable_recording(tmp_path):
         ds = server.client().get_dataset("cli")
         texts = [t[0] for t in column(table(ds, ["/log/instructions"], "instruction"), "/log/instructions",
                                       "TextLog:text")]
-    assert texts[-1].startswith("failed at line 8")
+    assert texts[-1].startswith("failed at line 11")
 
 
 def test_no_rerun_import_without_a_recording():

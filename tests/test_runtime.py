@@ -50,15 +50,16 @@ def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
     report = run(EX / "annexe-a" / f"{program}.lmo", tmp_path, uncertainty=uncertainty, seed=seed)
     assert report.status == "ok", report.failure
     if uncertainty != (0.0, 0.0):  # the fixture really was somewhere else
-        assert error(pose(report.true_start["coin"]), Pose.from_quaternion(
-            [0.98480775, 0, 0, 0.17364818], [450, -150, 10]))[0] > 0.05
+        dist, ang = error(pose(report.true_start["coin"]), Pose.from_quaternion([0.98480775, 0, 0, 0.17364818],
+                                                                               [450, -150, 10]))
+        assert dist > 0.001 and ang > 0.05, (dist, ang)
     dist, ang = corner_error(report)
     assert dist < 0.5 and ang < 0.5, (dist, ang)
 
 
-@pytest.mark.parametrize("seed,corrected", [(0, True), (1, False), (2, True)])
+@pytest.mark.parametrize("seed,corrected", [(0, True), (1, False), (3, True)])
 def test_goujon_inserts_the_peg_under_uncertainty(seed, corrected, tmp_path):
-    """Seeds 0 and 2 put the peg on the chamfer (it is corrected); seed 1 close enough to go in at once."""
+    """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 1 close enough to go in at once."""
     report = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=seed)
     assert report.status == "ok", report.failure
     corrections = [r for r in report.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
@@ -95,10 +96,10 @@ def test_other_examples_run_to_their_end(example, tmp_path):
 
 
 def test_sensing_is_real_force_stays_below_threshold_until_contact(tmp_path):
-    """The first REALISER-C of the simplified Annexe A (line 8): Fz is about 0 while the cube descends,
+    """The first REALISER-C of the simplified Annexe A (line 11): Fz is about 0 while the cube descends,
     then passes −(15 + 3) N once it touches the floor."""
     report = run(EX / "annexe-a" / "simplifie.lmo", tmp_path)
-    fz = [row[2 + 2] for row in report.trace if row[1] == 8]
+    fz = [row[2 + 2] for row in report.trace if row[1] == 11]
     k = next(i for i, v in enumerate(fz) if v <= -18.0)
     assert k >= 5, "some steps without contact first"
     assert all(abs(v) < 1.0 for v in fz[: k - 2]), fz[:k]
@@ -110,10 +111,10 @@ def test_forced_failure_exits_3_at_the_line_with_the_report(tmp_path):
     p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "annexe-a" / "simplifie.lmo"),
                         "--displace", "coin=0,0,-20", "--report", str(out)], capture_output=True, text=True)
     assert p.returncode == 3, p.stderr
-    assert "simplifie.lmo:8:1: error: REALISER-C failed: no contact within dis-max 4.0 mm along +z" in p.stderr
+    assert "simplifie.lmo:11:1: error: REALISER-C failed: no contact within dis-max 6.0 mm along +z" in p.stderr
     report = json.loads(out.read_text())
-    assert report["status"] == "failed" and report["failure"]["line"] == 8
-    assert report["instructions"][-1]["outcome"] == "failed" and report["instructions"][-1]["line"] == 8
+    assert report["status"] == "failed" and report["failure"]["line"] == 11
+    assert report["instructions"][-1]["outcome"] == "failed" and report["instructions"][-1]["line"] == 11
     assert set(report["true_final"]) >= {"bloc", "coin", "pince"}
     assert report["true_final"]["coin"]["position"][2] == pytest.approx(-10.0, abs=1e-6)
 
@@ -268,3 +269,77 @@ def test_supprimer_c_keeps_its_maintained_contacts(tmp_path):
     last = [row for row in report.trace if row[1] == line][-1]  # the reading at the end of SUPPRIMER-C
     fx, fz = last[2], last[4]
     assert abs(fx) < 3.0 and fz < -15.0, (fx, fz)
+
+
+def test_the_grasp_holds_rigidly_under_50_newtons():
+    """Thesis §4.1.1's rigid link: the cube pressed sideways against the corner's wall with 50 N moves
+    at most 0.02 mm and 0.1° in the gripper (the weld used to yield 0.07 mm and 0.3°)."""
+    from lmobj.runtime.executor import Executor
+    from lmobj.runtime.run import connect
+
+    r = compile_program(EX / "annexe-a" / "simplifie.lmo", target=None)
+    ex = Executor(r.ir, r.world, connect(), Options())
+    for n in r.ir.body:  # up to the floor contact: the cube held, on the floor, near the wall B2
+        ex.node(n)
+        if type(n).__name__ == "Contact":
+            break
+
+    def held():
+        return concat(ex.sim.solid_pose("bloc"), ex.ctl.measured_tool().inverse())
+    before = held()
+    tool = ex.ctl.tool_cmd
+    for _ in range(400):  # towards the wall (the tool's −x) until it pushes back with 50 N
+        if ex.ctl.wrench[0] > 50:
+            break
+        tool = Pose(tool.R, tool.t + tool.R @ np.array([-0.05, 0, 0]))
+        ex.ctl.servo(tool)
+    assert ex.ctl.wrench[0] > 50
+    dist, ang = error(before, held())
+    assert dist <= 0.02 and ang <= 0.1, (dist, ang)
+
+
+def test_a_transfer_into_an_obstacle_is_a_failure(tmp_path):
+    """A REALISER-S that sends the held cube 10 mm into the wall it touches stops with exit 3 at the
+    instruction (before, it ran "ok" with 212 N on the wrist)."""
+    program = (EX / "annexe-a" / "simplifie.lmo").read_text(encoding="utf-8").replace(
+        '(INIT-GEO "annexe-a.lmw")', f'(INIT-GEO "{EX / "annexe-a" / "annexe-a.lmw"}")')
+    lines = program.splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("(REALISER-C (face-F2 SUR face-B2)"))
+    lines.insert(at + 2, "(REALISER-S (r-robot (TRANSLAT (-1 0 0) 10)))")
+    path = tmp_path / "dans-le-mur.lmo"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    report = run(path, tmp_path)
+    assert report.status == "failed" and report.failure["line"] == at + 3, report.failure
+    assert "an unexpected contact" in report.failure["message"] and "during a transfer" in report.failure["message"]
+
+
+def test_uncertainty_moves_the_solids_in_all_six_degrees_of_freedom(tmp_path):
+    from lmobj.runtime.controller import displaced
+
+    rng = np.random.default_rng(0)
+    moves = [displaced(Pose.identity(), rng, 1.0, 1.0) for _ in range(200)]
+    ts = np.array([m.t for m in moves])
+    axes = np.array([Pose(m.R, np.zeros(3)).quaternion()[1:] for m in moves])
+    assert np.all(np.linalg.norm(ts, axis=1) <= 1.0 + 1e-12)
+    assert all(np.abs(ts[:, k]).max() > 0.8 for k in range(3))  # along z too, not only in a plane
+    assert all(np.abs(axes[:, k]).max() > 0.005 for k in range(3))  # tilts, not only turns about z
+    angles = [math.degrees(2 * math.asin(min(1.0, float(np.linalg.norm(a))))) for a in axes]
+    assert max(angles) <= 1.0 + 1e-9 and max(angles) > 0.9
+
+
+def test_the_grasp_error_holds_the_part_off(tmp_path):
+    """--grasp-error 1,1: the cube sits up to 1 mm and 1° off in the gripper, in the gripper's plane."""
+    from lmobj.runtime.executor import Executor
+    from lmobj.runtime.run import connect
+
+    r = compile_program(EX / "cube" / "cube.lmo", target=None)
+    offsets = []
+    for options in (Options(), Options(grasp_error=(1.0, 1.0), seed=3)):
+        ex = Executor(r.ir, r.world, connect(), options)
+        for n in r.ir.body[:4]:  # approach, grasp move, close, bind
+            ex.node(n)
+        ex.ctl.sim.step(20)
+        offsets.append(concat(ex.sim.solid_pose("cube"), ex.ctl.measured_tool().inverse()))
+    dist, ang = error(offsets[0], offsets[1])
+    assert 0.05 < dist <= 1.05 and 0.02 < ang <= 1.05, (dist, ang)
+    assert abs(offsets[1].t[2] - offsets[0].t[2]) < 0.05  # not into the support

@@ -1,0 +1,119 @@
+"""The static model of a contact move ends where the robot ends (thesis §4.3.2, compiler/contact.py): the
+new contact with every MAINTENIR contact, reached along the seek direction; several contact relations
+are sought in turn; a contact the kept ones forbid is an error; a pose the run decides (an oblique push)
+makes later targets on what it placed follow the run."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, ROOT
+from lmobj.compiler.pipeline import compile_program
+
+HERE = ROOT / "tests" / "contact"
+CONF = ROOT / "tests" / "conformance"
+
+
+def ir_of(path: Path, **kw) -> dict:
+    r = compile_program(path, target="ir", **kw)
+    assert r.ok, [(d.code, d.message) for d in r.diagnostics]
+    assert not r.diagnostics, [(d.code, d.message) for d in r.diagnostics]
+    return json.loads(r.output)
+
+
+def nodes(instructions):
+    for n in instructions:
+        yield n
+        for b in n.get("body", []):
+            yield from nodes([b])
+        for c in n.get("clauses", []):
+            yield from nodes(c["body"])
+
+
+def test_maintained_contacts_on_faces_at_80_degrees_seat_the_prism_exactly():
+    """Bottom, then the first wall keeping the bottom, then the second wall (80° from the first) keeping
+    both: the model is the seated prism, whose frame is the corner's (before, each contact was solved
+    alone and the model left a maintained wall)."""
+    ir = ir_of(HERE / "coin-80.lmo")
+    final, coin = ir["final_model"]["prisme"], ir["final_model"]["coin"]
+    assert np.allclose(final["position"], coin["position"], atol=1e-6)
+    assert np.allclose(final["quaternion"], coin["quaternion"], atol=1e-9)
+    contacts = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"]
+    assert [len(c["maintained"]) for c in contacts] == [0, 1, 2]
+    for c in contacts[1:]:  # each keeps every contact made before, in the model too
+        assert all(r["distance_mm"] < 1e-6 and r["angle_rad"] < 1e-9 for r in c["residuals"]), c["residuals"]
+
+
+def test_an_oblique_push_moves_along_its_direction_and_what_is_stacked_follows():
+    """Pushing along (2 1 0) against a stop 50 mm away, keeping the table: the block goes 50 mm in x and
+    25 mm in y (before, the model moved it along the stop's normal only); the wedge stacked on it is a
+    target on the block, which follows where the run really left it."""
+    ir = ir_of(CONF / "pousse-oblique.lmo")
+    assert np.allclose(ir["final_model"]["bloc"]["position"], [490, 45, 20], atol=1e-6)
+    assert np.allclose(ir["final_model"]["cale"]["position"], [490, 45, 50], atol=1e-6)
+    push = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"][1]
+    assert np.allclose(np.array(push["transform_world"])[:3, 3], [50, 25, 0], atol=1e-6)
+    stack = next(n for n in nodes(ir["instructions"]) if n["line"] == 13)
+    assert stack["node"] == "MoveFrame" and stack["anchor"] == "bloc"
+    assert compile_program(CONF / "pousse-oblique.lmo", target="lm").ok  # and LM says it
+
+
+def test_several_contact_relations_are_sought_in_turn(tmp_path):
+    """((face-F1 SUR face-B1) (face-F2 SUR face-B2)): the floor, then the wall keeping the floor."""
+    path = tmp_path / "deux.lmo"
+    path.write_text(f'(INIT-GEO "{EXAMPLES / "annexe-a" / "annexe-a.lmw"}")\n'
+                    "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
+                    "(REALISER-S (r-robot SUR r1))\n(REALISER-C ((face-F1 SUR face-B1) (face-F2 SUR face-B2)))\n",
+                    encoding="utf-8")
+    ir = ir_of(path)
+    contacts = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"]
+    assert [(c["line"], [m["relation"] for m in c["maintained"]]) for c in contacts] == [
+        (5, []), (5, ["(face-F1 SUR face-B1)"])]
+    for c in contacts:
+        assert all(r["distance_mm"] < 1e-6 for r in c["residuals"])
+
+
+def test_a_contact_the_kept_ones_forbid_is_an_error(tmp_path):
+    path = tmp_path / "p.lmo"
+    path.write_text(f'(INIT-GEO "{EXAMPLES / "annexe-a" / "annexe-a.lmw"}")\n'
+                    "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
+                    "(REALISER-S (r-robot SUR r1))\n(REALISER-C (face-F1 SUR face-B1))\n"
+                    "(REALISER-C (face-F3 SUR face-B1) (MAINTENIR (face-F1 SUR face-B1)))\n", encoding="utf-8")
+    r = compile_program(path, target="ir")
+    (d,) = [d for d in r.diagnostics if d.is_error]
+    assert d.code == "E907" and d.span.line == 6 and [lab.span.text for lab in d.labels] == ["(face-F1 SUR face-B1)"]
+
+
+def test_the_prism_seats_in_simulation_as_the_model_says(tmp_path):
+    from lmobj.compiler.geometry import Pose
+    from lmobj.runtime.executor import Options
+    from lmobj.runtime.run import execute
+
+    r = compile_program(HERE / "coin-80.lmo", target=None)
+    report = execute(r.ir, r.world, Options(uncertainty=(1.0, 1.0), seed=1), model_dir=tmp_path)
+    assert report.status == "ok", report.failure
+    pose = lambda d: Pose.from_quaternion(d["quaternion"], d["position"])  # noqa: E731
+    prism, coin = pose(report.true_final["prisme"]), pose(report.true_final["coin"])
+    assert float(np.linalg.norm(prism.t - coin.t)) < 0.5
+    cos = (float(np.trace(prism.R.T @ coin.R)) - 1.0) / 2.0
+    assert math.degrees(math.acos(max(-1.0, min(1.0, cos)))) < 0.5
+
+
+@pytest.mark.slow
+def test_the_wedge_lands_on_the_pushed_block_in_simulation(tmp_path):
+    from lmobj.runtime.executor import Options
+    from lmobj.runtime.run import execute
+
+    r = compile_program(CONF / "pousse-oblique.lmo", target=None)
+    for seed in (0, 1):
+        report = execute(r.ir, r.world, Options(uncertainty=(1.0, 1.0), seed=seed), model_dir=tmp_path)
+        assert report.status == "ok", report.failure
+        bloc = np.array(report.true_final["bloc"]["position"])
+        cale = np.array(report.true_final["cale"]["position"])
+        assert abs(bloc[0] + 20 - report.true_start["butee"]["position"][0] + 10) < 1.0  # against the stop
+        assert np.linalg.norm((cale - bloc)[:2]) < 2.0 and abs(cale[2] - bloc[2] - 30) < 0.5
