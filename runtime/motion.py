@@ -5,61 +5,20 @@ in joint space between the inverse kinematics of each VIA pose and the target; C
 straight line (positions interpolated linearly, orientations by slerp) every ``CART_STEP_MM`` /
 ``CART_STEP_DEG`` and solves each sample from the previous one. ``time_path(waypoints, v_max, a_max)``
 is the time-optimal parametrisation (toppra, seeded interpolation through the waypoints) sampled every
-``dt``: positions and velocities per sample.
+``dt``: positions and velocities per sample. The paths are :mod:`lmobj.compiler.arm`'s (shared with
+the compiler's static checks, which sweep the same paths before the program runs); their names stay
+importable from here.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from lmobj.compiler.geometry import Pose
+from lmobj.compiler.arm import CART_STEP_DEG, CART_STEP_MM, joint_path, pose_steps, slerp_poses
 
-CART_STEP_MM = 5.0
-CART_STEP_DEG = 3.0
+__all__ = ["ACCELERATION", "CART_STEP_DEG", "CART_STEP_MM", "joint_path", "pose_steps", "slerp_poses", "time_path"]
+
 ACCELERATION = 4.0  # rad/s² (m/s² for prismatic joints): the default joint acceleration limit
-
-
-def slerp_poses(a: Pose, b: Pose, n: int) -> list[Pose]:
-    """``n`` poses from ``a`` (excluded) to ``b`` (included) on the straight line."""
-    qa, qb = a.quaternion(), b.quaternion()
-    if float(np.dot(qa, qb)) < 0:
-        qb = -qb
-    dot = min(1.0, float(np.dot(qa, qb)))
-    theta = math.acos(dot)
-    out = []
-    for i in range(1, n + 1):
-        s = i / n
-        if theta < 1e-9:
-            q = qa
-        else:
-            q = (math.sin((1 - s) * theta) * qa + math.sin(s * theta) * qb) / math.sin(theta)
-        out.append(Pose.from_quaternion(q, (1 - s) * a.t + s * b.t))
-    return out
-
-
-def pose_steps(a: Pose, b: Pose, step_mm: float, step_deg: float) -> int:
-    dist = float(np.linalg.norm(b.t - a.t))
-    cos = max(-1.0, min(1.0, (float(np.trace(a.R.T @ b.R)) - 1.0) / 2.0))
-    ang = math.degrees(math.acos(cos))
-    return max(1, int(math.ceil(max(dist / step_mm, ang / step_deg))))
-
-
-def joint_path(arm, q0: np.ndarray, start: Pose, targets: list[Pose], mode: str) -> list[np.ndarray]:
-    """Joint waypoints from ``q0`` (tool at ``start``) through ``targets`` (the last is the goal)."""
-    waypoints = [np.asarray(q0, float)]
-    q, here = waypoints[0], start
-    for target in targets:
-        if mode == "CARTESIEN":
-            for pose in slerp_poses(here, target, pose_steps(here, target, CART_STEP_MM, CART_STEP_DEG)):
-                q = arm.ik(pose, q)
-                waypoints.append(q)
-        else:
-            q = arm.ik(target, q)
-            waypoints.append(q)
-        here = target
-    return waypoints
 
 
 def time_path(waypoints: list[np.ndarray], v_max: np.ndarray, a_max: np.ndarray, dt: float):
