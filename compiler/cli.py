@@ -119,8 +119,8 @@ def _report(results: list[tuple[Path, Result]], fmt: str, quiet: bool, out: _Dia
 def _check_file(path: Path, world: Path | None, stop_after: str) -> Result:
     if path.suffix.lower() == ".lmw":
         return check_world(path)
-    if stop_after == "lower":
-        return compile_program(path, target=None, world=world)
+    if stop_after in ("lower", "static"):  # the static checks need the IR: the lowering runs first
+        return compile_program(path, target=None, world=world, stop_after=stop_after)
     return check_program(path, world=world, stop_after=stop_after)
 
 
@@ -139,9 +139,13 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--world", type=Path, metavar="W.lmw",
                         help="the world file (default: INIT-GEO's file, FILE.lmw, or the only .lmw beside FILE; "
                              "`-`: standard input)")
-    parser.add_argument("--check", action="store_true", help="parse and type-check only (no output)")
+    parser.add_argument("--check", action="store_true", help="check only, no output: every pass of a compilation "
+                        "(parse, world, check, lower, the static checks of reach, collisions and contacts) unless "
+                        "--stop-after says otherwise")
     parser.add_argument("--emit-src", action="store_true", help="LM: a comment with each instruction's source line")
-    parser.add_argument("--stop-after", choices=PASSES, default="check", help="last pass to run (with --check)")
+    parser.add_argument("--stop-after", choices=PASSES, default="static",
+                        help="last pass to run (with --check; default: static, all of them; check: the front end "
+                             "alone, without lowering)")
     _add_diagnostics_options(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--version", action="version", version=f"lmobjc {_version()}")
@@ -200,8 +204,9 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     parser = _Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds, solve situations, run programs in simulation.")
     parser.add_argument("--version", action="version", version=f"lmobj {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    p_check = sub.add_parser("check", help="parse and type-check programs (.lmo) and worlds (.lmw)",
-                             description="Parse and type-check programs (.lmo) and worlds (.lmw).")
+    p_check = sub.add_parser("check", help="check programs (.lmo) and worlds (.lmw), as lmobjc --check does",
+                             description="Check programs (.lmo) and worlds (.lmw): every pass of a compilation "
+                                         "and the static checks, as lmobjc --check does; no output.")
     p_check.add_argument("files", type=Path, nargs="+", metavar="FILE", help="programs and worlds (`-`: a program "
                          "on standard input)")
     p_check.add_argument("--world", type=Path, metavar="W.lmw", help="the world file of the programs (`-`: "
@@ -244,7 +249,7 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     if args.command == "solve":
         code = _solve(args, diags)
     else:
-        results = [(f, _check_file(f, args.world, "check")) for f in args.files]
+        results = [(f, _check_file(f, args.world, "static")) for f in args.files]
         code = _report(results, args.diagnostics_format, args.quiet, diags)
     return code if diags.close(inputs) else EXIT_INPUT
 

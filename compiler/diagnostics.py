@@ -96,6 +96,10 @@ CODES: dict[str, str] = {
     "E904": "a constant value is needed",
     "E905": "a target depends on several corrected solids",
     "E906": "the LM target cannot express this motion",
+    # -- static checks of the IR before running (compiler/static_checks.py) ------------------------
+    "E951": "tool target out of the robot's reach",
+    "E952": "transfer through a fixed solid",
+    "E953": "contact made off the bounded face",
     # -- warnings ---------------------------------------------------------------------------------
     "W001": "vector normalised",
     "W002": "value of VRF-SITUATION unused",
@@ -103,6 +107,8 @@ CODES: dict[str, str] = {
     "W004": "model restored from a file not written by this program",
     "W005": "mesh file not found",
     "W006": "contact parameters from the last known pose",
+    "W951": "contact sought nearly parallel to its plane",
+    "W952": "implausibly large dis-max",
     # -- LM programs (`lmobj run prog.lm`) ---------------------------------------------------------
     "L001": "LM syntax error",
     "L002": "LM comment never closed",

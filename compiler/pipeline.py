@@ -2,8 +2,10 @@
 
 ``check_program(path) -> Result`` parses a program, finds and builds its world, and checks the program
 against it. ``check_world(path)`` does the world half alone. ``compile_program(path, target=…)`` goes on:
-it lowers the checked program to the IR (``lower``, with the static model and the solver) and emits a
-target. Passes: ``parse`` → ``world`` → ``check`` → ``lower``; ``stop_after`` names the last one to run.
+it lowers the checked program to the IR (``lower``, with the static model and the solver), runs the
+static checks on the IR (``static``: reach, transfers through FIXE solids, landing points, plausible
+searches, :mod:`.static_checks`) and emits a target. Passes: ``parse`` → ``world`` → ``check`` →
+``lower`` → ``static``; ``stop_after`` names the last one to run.
 
 The world of a program is, in order: ``--world``; the file named by ``(INIT-GEO "…")``, relative to the
 program; ``NAME.lmw`` beside ``NAME.lmo``; the only ``.lmw`` file in the program's folder; otherwise a
@@ -35,7 +37,7 @@ from .parse import parse_program, parse_world
 from .source import SourceFile, Span
 from .world import World, build_world
 
-PASSES = ("parse", "world", "check", "lower")
+PASSES = ("parse", "world", "check", "lower", "static")
 
 
 @dataclass
@@ -215,10 +217,12 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
 
 
 def compile_program(path: Path, *, target: str | None = "lm", world: Path | None = None, emit_src: bool = False,
-                    source: SourceFile | None = None, out_dir: Path | None = None) -> Result:
-    """Check a program, lower it to the IR and emit ``target`` (``Result.output``); with ``target=None``,
-    stop after lowering (``Result.ir``). ``out_dir`` is where the output goes: the files it names (the
-    world) are named relative to it (default: relative to the program)."""
+                    source: SourceFile | None = None, out_dir: Path | None = None,
+                    stop_after: str = "static") -> Result:
+    """Check a program, lower it to the IR, run the static checks on it and emit ``target``
+    (``Result.output``); with ``target=None``, stop after the checks (``Result.ir``); with
+    ``stop_after="lower"``, without the static checks. ``out_dir`` is where the output goes: the files it
+    names (the world) are named relative to it (default: relative to the program)."""
     import io
 
     from lmobj.targets import target as load_target
@@ -236,6 +240,11 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
         result.ir = lower(result.typed, diags)
         if not diags.has_errors:
             ir_module.verify(result.ir)
+        if not diags.has_errors and stop_after == "static":
+            from .static_checks import check_ir
+
+            stage = "checking the IR (reach, collisions, contacts)"
+            check_ir(result.ir, result.world, diags, typed=result.typed)
         if not diags.has_errors and target is not None:
             stage = f"emitting {target}"
             out = io.StringIO()

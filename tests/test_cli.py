@@ -172,13 +172,28 @@ def test_a_world_is_checked_not_compiled():
     assert r.returncode == 2 and "--check" in r.stderr
 
 
-def test_check_stop_after_lower_reports_lowering_errors(tmp_path):
+def test_check_runs_the_lowering_unless_told_to_stop_after_the_checker(tmp_path):
     prog = tmp_path / "p.lmo"
     (tmp_path / "p.lmw").write_text("(SOLIDE bloc (BOITE corps (DIMENSIONS 40 40 40)))\n", encoding="utf-8")
     prog.write_text("(I = 2.0)\n(REALISER-S (r-robot (TRANSLAT (0 0 1) I)))\n", encoding="utf-8")
-    assert run("--check", str(prog)).returncode == 0
-    r = run("--check", "--stop-after", "lower", str(prog))
+    assert run("--check", "--stop-after", "check", str(prog)).returncode == 0  # the front end alone
+    for args in (["--check"], ["--check", "--stop-after", "lower"], ["--check", "--stop-after", "static"]):
+        r = run(*args, str(prog))
+        assert r.returncode == 1 and "E904" in r.stderr, args
+    r = run("check", str(prog), tool="lmobj")
     assert r.returncode == 1 and "E904" in r.stderr
+
+
+def test_check_runs_the_static_checks_after_lowering(tmp_path):
+    prog = tmp_path / "p.lmo"
+    prog.write_text("(REALISER-S (r-robot (TRANSLAT (1 0 0) 2000)))\n", encoding="utf-8")
+    r = run("--check", str(prog))
+    assert r.returncode == 1 and f"{prog}:1:1: error[E951]: the robot cannot reach the target" in r.stderr
+    assert run("--check", "--stop-after", "lower", str(prog)).returncode == 0  # without the static checks
+    r = run("check", str(prog), tool="lmobj")
+    assert r.returncode == 1 and "E951" in r.stderr
+    r = run(str(prog), "-o", str(tmp_path / "p.lm"))  # compiling runs them too: no output
+    assert r.returncode == 1 and "E951" in r.stderr and not (tmp_path / "p.lm").exists()
 
 
 def test_version_and_help():

@@ -70,8 +70,8 @@ def test_bad_and_fixed_examples(code, tmp_path):
     assert result.diagnostics == [], (code, [(d.code, d.message) for d in result.diagnostics])
 
 
-#: codes of the lower pass and the targets: their examples are compiled, not only checked
-LOWERING = {"E901", "E903", "E904", "E905", "W006"}
+#: codes of the lower pass, the static checks and the targets: their examples are compiled, not only checked
+LOWERING = {"E901", "E903", "E904", "E905", "W006", "E951", "E952", "E953", "W951", "W952"}
 LISP = re.compile(r"```lisp\n(.*?)```", re.S)
 
 
