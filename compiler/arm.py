@@ -90,21 +90,83 @@ class Arm:
 
     def fk_batch(self, qs) -> tuple[np.ndarray, np.ndarray]:
         """tool2world (mm) at each joint vector of ``qs`` (S, dof), as rotations (S, 3, 3) and
-        translations (S, 3): :meth:`fk` for many configurations at once."""
+        translations (S, 3): :meth:`fk` for many configurations at once. A chain of one-axis revolute and
+        prismatic joints (what Pinocchio makes of an URDF's revolute and prismatic joints) is composed
+        with numpy from Pinocchio's joint placements and axes; any other, one configuration at a time."""
+        qs = np.asarray(qs, float).reshape(-1, self.dof)
+        chain = self._chain()
+        if chain is None:
+            R, t = self._fk_loop(qs)
+        else:
+            S = len(qs)
+            R = np.broadcast_to(np.eye(3), (S, 3, 3)).copy()
+            t = np.zeros((S, 3))
+
+            def times(R, M):  # R[s] @ M for a constant 3×3 M (one matrix product, not S small ones)
+                return (R.reshape(-1, 3) @ M).reshape(S, 3, 3)
+
+            for P, axis, revolute, column in chain:
+                t = t + R.reshape(-1, 3).dot(P.t).reshape(S, 3)
+                R = times(R, P.R)
+                if column is None:  # not an arm joint: at its neutral value, zero
+                    continue
+                q = qs[:, column]
+                if revolute:  # Rodrigues: R · (I + sin q K + (1 − cos q) K²)
+                    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+                    R = R + np.sin(q)[:, None, None] * times(R, K) + (1 - np.cos(q))[:, None, None] * times(R, K @ K)
+                else:
+                    t = t + R.reshape(-1, 3).dot(axis).reshape(S, 3) * q[:, None]
+            P = self._tool_placement
+            t, R = t + R.reshape(-1, 3).dot(P.t).reshape(S, 3), times(R, P.R)
+            t = t * 1000.0
+        tcp, base = self.tcp2link, self.base2world
+        S = len(t)
+        R_tool = (R.reshape(-1, 3) @ tcp.R).reshape(S, 3, 3)  # tcp2base = link2base ∘ tcp2link
+        t_tool = R.reshape(-1, 3).dot(tcp.t).reshape(S, 3) + t
+        return np.einsum("ij,sjk->sik", base.R, R_tool, optimize=True), t_tool @ base.R.T + base.t
+
+    def _fk_loop(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pin = self.pin
         full = pin.neutral(self.model)
-        qs = np.asarray(qs, float).reshape(-1, self.dof)
         R, t = np.empty((len(qs), 3, 3)), np.empty((len(qs), 3))
         for i, q in enumerate(qs):
             full[self.idx_q] = q
             pin.forwardKinematics(self.model, self.data, full)
             m = pin.updateFramePlacement(self.model, self.data, self.frame)
             R[i], t[i] = m.rotation, m.translation
-        t *= 1000.0
-        tcp, base = self.tcp2link, self.base2world
-        R_tool = R @ tcp.R  # tcp2base = link2base ∘ tcp2link
-        t_tool = np.einsum("sij,j->si", R, tcp.t) + t
-        return base.R @ R_tool, t_tool @ base.R.T + base.t
+        return R, t * 1000.0
+
+    def _chain(self):
+        """(placement in the parent joint (m), unit axis, revolute, column of ``q`` or None) from the root
+        to the tool link's joint, or None when a joint of it is not a one-axis revolute or prismatic one."""
+        if hasattr(self, "_chain_cache"):
+            return self._chain_cache
+        pin, model = self.pin, self.model
+        frame = model.frames[self.frame]
+        columns = {self.idx_q[i]: i for i in range(self.dof)}
+        chain, j = [], frame.parentJoint
+        try:
+            while j > 0:
+                joint = model.joints[j]
+                data = joint.createData()
+                joint.calc(data, pin.neutral(model))
+                S = np.asarray(data.S, float).reshape(6, -1)
+                if joint.nq != 1 or joint.nv != 1:
+                    raise ValueError(joint.shortname())
+                v, w = S[:3, 0], S[3:, 0]
+                revolute = float(np.linalg.norm(w)) > 0.5
+                if revolute == (float(np.linalg.norm(v)) > 1e-12):  # a helical joint, or no axis
+                    raise ValueError(joint.shortname())
+                axis = w if revolute else v
+                placement = model.jointPlacements[j]
+                chain.append((Pose(np.array(placement.rotation), np.array(placement.translation)),
+                              axis / np.linalg.norm(axis), revolute, columns.get(joint.idx_q)))
+                j = model.parents[j]
+        except (ValueError, AttributeError, TypeError):
+            chain = None
+        self._chain_cache = None if chain is None else chain[::-1]
+        self._tool_placement = Pose(np.array(frame.placement.rotation), np.array(frame.placement.translation))
+        return self._chain_cache
 
     def ik(self, target: Pose, q0: np.ndarray, *, tol_mm: float = 1e-3, tol_rad: float = 1e-5,
            iterations: int = 200) -> np.ndarray:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -55,12 +56,14 @@ def _piece(vertices: np.ndarray, normals, edges) -> Convex:
     return Convex(v, _distinct(normals), _distinct(edges), centre, float(np.linalg.norm(v - centre, axis=1).max()))
 
 
+@lru_cache(maxsize=256)
 def box(dx: float, dy: float, dz: float) -> Convex:
     h = np.array([dx, dy, dz], float) / 2.0
     v = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * h
     return _piece(v, np.eye(3), np.eye(3))
 
 
+@lru_cache(maxsize=256)
 def cylinder(radius: float, height: float, sides: int = CYLINDER_SIDES) -> Convex:
     """The cylinder (axis z, centred) as a prism whose faces are as far outside the cylinder at their
     middles as their edges are inside it."""

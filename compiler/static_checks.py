@@ -333,10 +333,16 @@ class _Checker:
 
         worst = None
         hits: dict[str, float] = {}
+        centres = np.array([o.centre for _, _, o in self.obstacles])
+        radii = np.array([o.radius for _, _, o in self.obstacles])
         for what, piece, place in moving:
             Rp = R @ place.R
             tp = np.einsum("sij,j->si", R, place.t) + t
-            for solid, comp, obstacle in self.obstacles:
+            # broad phase for every obstacle at once: the bounding spheres along the whole move
+            c = Rp @ piece.centre + tp
+            gap = np.linalg.norm(c[:, None, :] - centres[None, :, :], axis=2) - radii - piece.radius
+            for k in np.flatnonzero(gap.min(axis=0) < TOUCH_MM):
+                solid, comp, obstacle = self.obstacles[k]
                 d = depths(piece, Rp, tp, obstacle, margin=TOUCH_MM)
                 excess = d - max(float(d[0]), 0.0)
                 i = int(np.argmax(excess))
@@ -540,8 +546,6 @@ def _line_samples(poses: list[Pose], radius: float) -> tuple[np.ndarray, np.ndar
     """Tool poses (rotations, translations) along the straight lines through ``poses`` (positions
     interpolated linearly, orientations by slerp, as :func:`.arm.slerp_poses`), ``SWEEP_STEP_MM`` of
     travel apart."""
-    from .geometry import quaternion_to_matrix
-
     Rs, ts = [poses[0].R[None]], [poses[0].t[None]]
     for a, b in zip(poses, poses[1:]):
         k = min(MAX_SAMPLES, max(1, math.ceil(_travel(a, b, radius) / SWEEP_STEP_MM)))
@@ -554,9 +558,18 @@ def _line_samples(poses: list[Pose], radius: float) -> tuple[np.ndarray, np.ndar
             q = np.repeat(qa[None], k, axis=0)
         else:
             q = (np.sin((1 - s) * theta)[:, None] * qa + np.sin(s * theta)[:, None] * qb) / math.sin(theta)
-        Rs.append(np.array([quaternion_to_matrix(x) for x in q]))
+        Rs.append(_quaternion_matrices(q))
         ts.append((1 - s)[:, None] * a.t + s[:, None] * b.t)
     return np.concatenate(Rs), np.concatenate(ts)
+
+
+def _quaternion_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (S, 3, 3) of unit-normalised quaternions (S, 4), (w, x, y, z)."""
+    q = q / np.linalg.norm(q, axis=1)[:, None]
+    w, x, y, z = q.T
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)], axis=1)
 
 
 def clamped_spline(s: np.ndarray, y: np.ndarray):

@@ -133,6 +133,28 @@ def test_the_runtime_uses_the_shared_kinematics_and_paths():
     assert (motion.CART_STEP_MM, motion.CART_STEP_DEG) == (shared.CART_STEP_MM, shared.CART_STEP_DEG)
 
 
+@pytest.mark.parametrize("program", [EXAMPLES / "cube" / "cube.lmo", ROOT / "tests" / "runtime" / "kuka.lmo"],
+                         ids=["lmobj-arm6", "kuka-iiwa"])
+def test_batched_forward_kinematics_is_pinocchios(program):
+    """The sweeps' numpy forward kinematics (composed from Pinocchio's joint placements and axes) gives
+    Pinocchio's poses, on the built-in arm and the KUKA iiwa, for joints within and beyond their limits."""
+    from lmobj.compiler.arm import Arm
+    from lmobj.compiler.pipeline import check_program
+
+    arm = Arm(check_program(program).world.robot)
+    assert arm._chain() is not None  # the numpy path, not the per-configuration fallback
+    qs = np.random.default_rng(5).uniform(-3.5, 3.5, (40, arm.dof))
+    R, t = arm.fk_batch(qs)
+    for i, q in enumerate(qs):
+        pose = arm.fk(q)
+        np.testing.assert_allclose(R[i], pose.R, atol=1e-12)
+        np.testing.assert_allclose(t[i], pose.t, atol=1e-9)
+    arm._chain_cache = None  # a chain numpy cannot compose: one configuration at a time, the same poses
+    R2, t2 = arm.fk_batch(qs)
+    np.testing.assert_allclose(R2, R, atol=1e-12)
+    np.testing.assert_allclose(t2, t, atol=1e-9)
+
+
 def test_gripper_geometry_is_the_links_the_simulator_collides():
     from lmobj.compiler.arm import Arm, gripper_pieces
     from lmobj.compiler.pipeline import check_program
