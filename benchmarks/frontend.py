@@ -6,7 +6,8 @@
    instructions is parsed and checked against examples/annexe-a/annexe-a.lmw; median of --repeat runs.
    Two mixes: `annexe-a` repeats the body of the planned Annexe A program (long contact instructions,
    about 21 tokens each); `all-forms` cycles through every instruction form of the language.
-2. Whole process: `lmobjc --check -q examples/annexe-a/simplifie.lmo` against `python -c pass`, run
+2. Whole process: `lmobjc --check --stop-after check -q examples/annexe-a/simplifie.lmo` (the front end
+   alone; `--check` also lowers and runs the static checks: benchmarks/static_checks.py) against `python -c pass`, run
    alternately --runs times each in this one run; medians, and the same with the URDF cache off
    (LMOBJ_NO_CACHE=1, so yourdfpy is imported).
 
@@ -90,11 +91,13 @@ def whole_process(runs: int) -> dict:
     example = str(ROOT / "examples" / "annexe-a" / "simplifie.lmo")
     commands = {
         "python -c pass": ([sys.executable, "-c", "pass"], {}),
-        "lmobjc --check (URDF cache warm)": ([sys.executable, "-m", "lmobj.compiler.cli", "--check", "-q", example], {}),
-        "lmobjc --check (URDF cache off)": ([sys.executable, "-m", "lmobj.compiler.cli", "--check", "-q", example],
-                                            {"LMOBJ_NO_CACHE": "1"}),
+        "lmobjc --check --stop-after check (URDF cache warm)": (
+            [sys.executable, "-m", "lmobj.compiler.cli", "--check", "--stop-after", "check", "-q", example], {}),
+        "lmobjc --check --stop-after check (URDF cache off)": (
+            [sys.executable, "-m", "lmobj.compiler.cli", "--check", "--stop-after", "check", "-q", example],
+            {"LMOBJ_NO_CACHE": "1"}),
     }
-    return median_wall_times(commands, runs, warm="lmobjc --check (URDF cache warm)")
+    return median_wall_times(commands, runs, warm="lmobjc --check --stop-after check (URDF cache warm)")
 
 
 def main() -> None:
