@@ -451,7 +451,9 @@ def test_no_world_found_is_one_error_not_a_cascade(tmp_path):
 
 def test_no_world_is_fine_when_the_program_names_only_the_robot(tmp_path):
     prog = tmp_path / "p.lmo"
-    prog.write_text("(REALISER-S (r-robot (TRANSLAT (0 0 1) 10)))\n", encoding="utf-8")
+    # (the default robot starts upright and stretched, where no translation can be solved: bend it first)
+    prog.write_text("(REALISER-S (0 30 100 0 50 0))\n(REALISER-S (r-robot (TRANSLAT (0 0 1) 10)))\n",
+                    encoding="utf-8")
     r = run("--check", str(prog))
     assert r.returncode == 0, r.stderr
 

@@ -327,7 +327,7 @@ UNDER = """(SAISIR (r-robot SUR r-prise))
   (CORRIGER (face-F1 SUR dessus) (SUIVANT (0 0 -1)) (AMPLITUDE 1)))
 (REALISER-S ((face-F1 SUR dessus) (point-P1 SUR plan-table)))
 """
-WORLD = """(ROBOT pince (OUTIL r-robot))
+WORLD = """(ROBOT pince (OUTIL r-robot) (CONFIG-INITIALE (0 30 100 0 50 0)))  ; not upright: SAISIR can reach r-prise
 (SOLIDE table FIXE (POSE (550 0 -20)) (BOITE plateau (DIMENSIONS 800 1000 40))
   (ALIAS dessus plateau.face-zp) (PLAN plan-table (0 0 20) (0 0 1)))
 (SOLIDE bloc (POSE (350 200 20)) (BOITE corps (DIMENSIONS 40 40 40)) (ALIAS face-F1 corps.face-zm)
