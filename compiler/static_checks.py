@@ -474,7 +474,9 @@ class _Checker:
                 notes=[f"{what} of `{other.name}` lands at {_where(p)} mm on the plane of `{face.name}`, outside its "
                        f"{'polygon' if face.polygon is not None else 'disk'} by more than the INCERTITUDE of "
                        f"{self.inc_mm:g} mm: the solver takes the face as its unbounded plane"],
-                help=f"bring the mover over `{face.name}` first, or make the contact with a face that is there")
+                help=(f"bring the mover over `{face.name}` first" if face is fixed else
+                      f"bring `{face.name}` over `{other.name}` first") +
+                     ", or make the contact with a face that is there")
 
 
 def _is_straight(n: ir.Node) -> bool:

@@ -261,7 +261,17 @@ def test_contact_beside_the_face_is_an_error(tmp_path):
     d = r.diagnostics[0]
     assert "off the face `dessus-plot`" in d.message and "the centroid of `dessous`" in d.notes[0]
     off = float(d.message.split("made ")[1].split(" mm")[0])
-    assert off == pytest.approx(math.hypot(50, 250) - 15 * math.sqrt(2), abs=0.1) or off > 200
+    assert off == pytest.approx(math.hypot(385 - 350, 100 - (-135)), abs=0.1)  # to the plot top's corner
+
+
+def test_a_fixed_vertex_must_land_on_the_moving_face(tmp_path):
+    """plane-point: the plane is the mover's, so the fixed vertex must be under the cube's bottom face."""
+    contact = "(REALISER-C (dessous SUR plot.corps.sommet-ppp))\n"
+    r = compile_(tmp_path, "(SAISIR (r-robot SUR r-prise))\n(REALISER-S (r-robot SUR r-haut))\n" + contact)
+    assert codes(r) == [("E953", 4)] and "off the face `dessous`" in r.diagnostics[0].message
+    r = compile_(tmp_path, "(SAISIR (r-robot SUR r-prise))\n(REALISER-S (r-robot SUR r-haut))\n"
+                           "(REALISER-S (r-robot SUR r-au-dessus-plot))\n" + contact)
+    assert codes(r) == []
 
 
 def test_landing_within_the_uncertainty_is_accepted(tmp_path):
