@@ -70,6 +70,11 @@ class TrueLit(Node):
 
 
 @dataclass(frozen=True)
+class GuardActive(Node):
+    """``(GARDE-ACTIVE)``: did a guard (GARDE) stop the last guarded motion?"""
+
+
+@dataclass(frozen=True)
 class BinOp(Node):
     op: str  # + - * /
     left: Expr
@@ -116,7 +121,7 @@ class Vrf(Node):
     situation: Situation
 
 
-Expr = Union[Number, Var, Sensor, TrueLit, BinOp, Compare, Not, And, Or, VectorLit, Vrf]
+Expr = Union[Number, Var, Sensor, TrueLit, GuardActive, BinOp, Compare, Not, And, Or, VectorLit, Vrf]
 
 
 # -- transformations -------------------------------------------------------------------------------

@@ -46,6 +46,12 @@ class ETrue:
 
 
 @dataclass(frozen=True)
+class EGuard:
+    """(GARDE-ACTIVE): did a GARDE contact stop the last motion that watched one (a MoveFrame or a
+    Contact whose guards include a GARDE contact)? False before any."""
+
+
+@dataclass(frozen=True)
 class EBin:
     op: str
     left: Expr
@@ -119,7 +125,7 @@ class EEntityVector:
     entity: EntityRef
 
 
-Expr = Union[ENum, EVar, ESensor, ETrue, EBin, ECmp, ENot, EAnd, EOr, EVec, EVerify, EEntityVector]
+Expr = Union[ENum, EVar, ESensor, ETrue, EGuard, EBin, ECmp, ENot, EAnd, EOr, EVec, EVerify, EEntityVector]
 
 
 def constant(e: Expr):
@@ -186,11 +192,14 @@ class Motion(Node):
 
 @dataclass(frozen=True, eq=False)
 class Guard:
-    """A contact to watch for during a move: stop when ``sensor`` exceeds ``threshold`` (signed)."""
+    """A contact to watch for during a move: stop when ``sensor`` exceeds ``threshold`` (signed).
+    ``garde``: one of the program's GARDE contacts (it sets ``(GARDE-ACTIVE)`` when it stops the move);
+    otherwise the instruction's own (an approach that meets its contact early)."""
 
     text: str
     sensor: int
     threshold: float
+    garde: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,6 +282,7 @@ class Contact(Motion):
     moment_limit: float = 2.0
     maintained: tuple = ()
     suivant: bool = False
+    guards: tuple = ()  # GARDE: the primitive stops when one of these contacts is made (Guard)
 
 
 @dataclass(frozen=True, eq=False)
@@ -475,6 +485,8 @@ def format_expr(e: Expr) -> str:
         return SENSORS[e.index]
     if isinstance(e, ETrue):
         return "T"
+    if isinstance(e, EGuard):
+        return "(GARDE-ACTIVE)"
     if isinstance(e, (EBin, ECmp)):
         return f"({format_expr(e.left)} {e.op} {format_expr(e.right)})"
     if isinstance(e, ENot):

@@ -51,6 +51,7 @@ FUNCTIONS: dict[str, tuple[tuple[str, ...], str]] = {
     "dplgarde": ((FRAME, MOVE, NUM, TAB_INT, TAB_REAL), NUM),
     "effort": ((FRAME, VEC, NUM, TAB_INT, TAB_REAL, REAL), NUM),
     "sprctct": ((VEC, REAL) + TABLES, NUM),
+    "armer": ((NUM, TAB_INT, TAB_REAL), NUM),
 }
 # drteplIJ: translate along I, turn about J (§4.3.1); contactK: translate along K, turn about the others
 IRS = {1: ("x", "y"), 2: ("x", "z"), 3: ("y", "x"), 4: ("y", "z"), 5: ("z", "x"), 6: ("z", "y")}
@@ -62,6 +63,8 @@ for _k in "xyz":
 #: the functions that make a contact (their failure sets ``iret`` to 0 instead of stopping the program)
 CONTACT_FUNCTIONS = frozenset(f for f in FUNCTIONS if f.startswith(("fcor", "ctc", "drtepl", "contact", "sprctct",
                                                                     "effort")))
+#: ``armer(n, tabcapt, tabseuil)`` arms n guards (GARDE) for the next motion function, which returns 2 when
+#: one of them stops it (docs/lm.md)
 #: the functions that move the robot (a statement of their own in the run's report)
 MOTION_FUNCTIONS = CONTACT_FUNCTIONS | {"dplgarde"}
 

@@ -453,7 +453,10 @@ class _Lowerer:
         """§4.3.2. The contact situation's first relation is the contact sought; each further relation
         that is itself a contact (real faces, edges or vertices, one a face) is sought after it, in turn,
         keeping the ones before; the others only place the approach (TR1). MAINTENIR's contacts are kept
-        throughout. The model ends where the robot ends (:mod:`.contact`)."""
+        throughout. The model ends where the robot ends (:mod:`.contact`). GARDE's contacts are watched
+        by every motion of the instruction (§2.3.3: they stop the motion): the first that stops one
+        ends the instruction — what is left of it runs only while ``(GARDE-ACTIVE)`` is false — and the
+        mover's pose is then known only at run time."""
         kw = self._kw(ins)
         relations = self._relations(ins.contact)
         sensed = [0] + [i for i, r in enumerate(relations) if i > 0 and self._is_contact(r)]
@@ -466,7 +469,20 @@ class _Lowerer:
             seek = out[-1].direction
             conds = tuple((ir.SENSORS.index(c.left.axis), self.expr(c.right)) for c in ins.effort.conditions)
             out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * self.inc_mm, **kw))
+        if ins.garde is not None and out:
+            out = self._guarded(out, kw)
+            if self.model.tool is not None:
+                self.hint = self.model.tool
+            self.model.forget_mover()
         return out
+
+    @staticmethod
+    def _guarded(nodes: list, kw: dict) -> list:
+        """A guarded instruction's motions: each after the first runs only if no GARDE contact stopped
+        the one before it."""
+        if len(nodes) < 2:
+            return nodes
+        return [nodes[0], ir.Cond(clauses=((ir.ENot(ir.EGuard()), tuple(_Lowerer._guarded(nodes[1:], kw))),), **kw)]
 
     def _relations(self, sit) -> list:
         sit = self._situation(sit)
@@ -525,6 +541,7 @@ class _Lowerer:
         # TR1's orientation; with contacts to keep (or an unknown pose) there is no approach, the
         # primitive starts where the tool is
         direct = bool(maintained) or not known or not approach
+        garde = self._guards(ins.garde.situation, tool1) if ins.garde else ()  # TR1's orientation: the approach's
         seek, rotation = self._seek(ins, rel, tool0 if direct else tool1, tool0, direct)
         if not direct:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
             tr2 = Pose.from_translation(-2.0 * self.inc_mm * (tool1.R @ seek))
@@ -532,9 +549,8 @@ class _Lowerer:
             # the approach stops early if the contact is made on the way (the fixture nearer than the model
             # says: within the uncertainty); then the primitive starts in contact
             k = int(np.argmax(np.abs(seek)))
-            own = ir.Guard(rel.text, k, FORCE if seek[k] < 0 else -FORCE)
-            guards = (own,) + (self._guards(ins.garde.situation, concat(tool0, approach_move.pose()))
-                               if ins.garde else ())
+            own = ir.Guard(rel.text, k, FORCE if seek[k] < 0 else -FORCE, garde=False)
+            guards = (own,) + garde
             saved = self.model.copy()
             out.append(self._frame_move(approach_move, kw, solved=ir.Solved(approach_move.pose(), "approach"),
                                         speed=SPEED_APPROACH, mode="CARTESIEN", guards=guards))
@@ -544,7 +560,7 @@ class _Lowerer:
         else:
             start, rest = tool0, None
         out.append(self._primitive(ins, rel, rels + kept, sol, tool0, start, seek, rotation, maintained, kw, known,
-                                   rest))
+                                   rest, garde))
         return out
 
     def _contact_rels(self, contact, keep, before: list, *, hint: bool = False) -> tuple[list, list]:
@@ -637,7 +653,7 @@ class _Lowerer:
         return np.asarray(v, float)
 
     def _primitive(self, ins, rel: Rel, rels, sol: Solution, tool0: Pose, start: Pose, seek, rotation, maintained,
-                   kw, known: bool = True, rest: Pose | None = None):
+                   kw, known: bool = True, rest: Pose | None = None, guards: tuple = ()):
         """The contact primitive from ``start``; ``rels`` were computed with the tool at ``tool0`` (the
         model's pose, or the last known one when ``known`` is false). ``rest`` is its nominal motion, from
         ``start`` to where TR1 leaves the mover (world)."""
@@ -716,7 +732,7 @@ class _Lowerer:
         node = ir.Contact(kind=kind, direction=seek, axis=k_axis, sensor=k_axis, threshold=threshold,
                           dis_max=dis_max, eps=EPS, irot=irot, rotation_frame=rotation_frame, rotation=rot_axis,
                           rotation_point=rot_point, moment_limit=MOMENT, maintained=maintained,
-                          suivant=ins.suivant is not None, mover=self._mover_names(), solved=solved,
+                          suivant=ins.suivant is not None, guards=guards, mover=self._mover_names(), solved=solved,
                           model_after=self._model_after() if self.model.tool is not None else None, **kw)
         return node
 
@@ -957,6 +973,8 @@ class _Lowerer:
             return ir.ESensor(ir.SENSORS.index(e.axis))
         if isinstance(e, ast.TrueLit):
             return ir.ETrue()
+        if isinstance(e, ast.GuardActive):
+            return ir.EGuard()
         if isinstance(e, ast.Var):
             if e.name.key in self.typed.variables:
                 return ir.EVar(e.name.key)

@@ -676,6 +676,9 @@ class _Builder(Transformer):
     def true(self, c):
         return ast.TrueLit(span=self._tspan(c[0]))
 
+    def guard_active(self, c):
+        return ast.GuardActive(span=self._span(c[0], c[-1]))
+
     def paren(self, c):
         # Parentheses leave no node, but a diagnostic about the expression underlines them too.
         return dataclasses.replace(c[1], span=self._span(c[0], c[-1]))

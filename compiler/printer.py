@@ -67,6 +67,8 @@ def atom(e: ast.Expr) -> str:
         return e.axis
     if isinstance(e, ast.TrueLit):
         return "T"
+    if isinstance(e, ast.GuardActive):
+        return "(GARDE-ACTIVE)"
     if isinstance(e, ast.VectorLit):
         return "(" + " ".join(atom(c) for c in e.items) + ")"
     if isinstance(e, ast.Not):

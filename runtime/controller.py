@@ -11,7 +11,8 @@ instructions, the same for both programs:
   CARTESIEN mode, small servo steps of ``FINE_MOVE_MM`` (thesis §2.3.3: fine motions at minimal speed);
   :meth:`Controller.move_joints` — ``DEPLACER-AXES``;
 - :meth:`Controller.guarded` — a guarded move (``dplgarde``): servo steps of ``FINE_STEP_MM`` until a
-  watched sensor passes its threshold;
+  watched sensor passes its threshold; :meth:`Controller.watching` — the same guards watched during a
+  contact primitive's servo steps (GARDE on REALISER-C): :class:`GuardStop` ends the primitive;
 - :meth:`Controller.gripper`, :meth:`Controller.attach`, :meth:`Controller.detach` — the fingers and the
   rigid grasp (thesis §4.1.1) or assembly welds;
 - :meth:`Controller.sense` — one control step's wrist reading (``SETTLE`` physics steps, 10 ms), read
@@ -26,6 +27,7 @@ controller's, complete up to the failure.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,6 +76,15 @@ class RunFailure(Exception):
     @property
     def node(self):
         return self.where
+
+
+class GuardStop(Exception):
+    """A guard watched during a contact primitive (:meth:`Controller.watching`) passed its threshold: the
+    primitive stops there. ``fired``: the indices of the guards past their thresholds."""
+
+    def __init__(self, fired: list[int]):
+        super().__init__(f"guards {fired} passed")
+        self.fired = fired
 
 
 class ContactFailure(RunFailure):
@@ -199,6 +210,7 @@ class Controller:
         self.report = Report(program_name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
         self.record: InstrRecord | None = None
         self.current = None  # the instruction running (for failures)
+        self._watch = None  # (guards, stop) watched at every servo step (watching)
         self.wrench = np.zeros(6)
         self.listeners: list = []  # callables(tool2world) told the measured tool pose at every reading
         self.sim.step(50)  # let the solids settle on their supports
@@ -251,7 +263,12 @@ class Controller:
         self.q_cmd, self.tool_cmd = q, tool_target
         self.sim.command(q)
         self.sim.step(SETTLE)
-        return self.sense()
+        w = self.sense()
+        if self._watch is not None:
+            guards, stop = self._watch
+            if stop(w):
+                raise GuardStop([i for i, (s, t) in enumerate(guards) if passed(w[s], t)])
+        return w
 
     def transfer(self, targets: list[Pose] | None, mode: str, speed: float, q_goal=None) -> None:
         """A timed move through ``targets`` (tool poses; the last is the goal), or to joints ``q_goal``;
@@ -327,6 +344,14 @@ class Controller:
         signed) passes. A guard whose contact is already made when the move starts is armed once its
         reading has fallen back below the threshold. The indices of the guards past their threshold
         when it stopped, or None when the move completed."""
+        stop = self._guard_test(guards)
+        for target in targets:
+            if self.fine_path(target, stop):
+                return [i for i, (s, t) in enumerate(guards) if passed(self.wrench[s], t)]
+        return None
+
+    def _guard_test(self, guards):
+        """``stop(wrench)`` for ``guards``: true when an armed guard passes (see :meth:`guarded`)."""
         armed = [not passed(self.wrench[s], t) for s, t in guards]
 
         def stop(w):
@@ -336,10 +361,20 @@ class Controller:
                 fired = fired or (past and armed[i])
                 armed[i] = armed[i] or not past
             return fired
-        for target in targets:
-            if self.fine_path(target, stop):
-                return [i for i, (s, t) in enumerate(guards) if passed(self.wrench[s], t)]
-        return None
+        return stop
+
+    @contextmanager
+    def watching(self, guards):
+        """Watch ``guards`` ((sensor, threshold), armed as in :meth:`guarded`) at every servo step of the
+        block: the first that passes raises :class:`GuardStop` there (a contact primitive under GARDE)."""
+        if not guards:
+            yield
+            return
+        outer, self._watch = self._watch, (guards, self._guard_test(guards))
+        try:
+            yield
+        finally:
+            self._watch = outer
 
     def gripper(self, close: bool) -> None:
         self.sim.fingers(close)

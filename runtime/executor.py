@@ -26,8 +26,8 @@ from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat, normaliz
 from lmobj.compiler.model import Model
 
 from . import primitives
-from .controller import (SPEED_FINE, Controller, InstrRecord, Options, OptionError, Report, RunFailure,  # noqa: F401
-                         displaced, pose_json)
+from .controller import (SPEED_FINE, Controller, GuardStop, InstrRecord, Options, OptionError, Report,  # noqa: F401
+                         RunFailure, displaced, pose_json)
 
 __all__ = ["Executor", "Options", "OptionError", "Report", "RunFailure", "InstrRecord", "pose_json", "displaced",
            "format_history", "contact_spec"]
@@ -62,6 +62,7 @@ class Executor:
                            {k: nominal[n] for k, n in names.items() if n != self.tool_name}, ctl.measured_tool())
         ctl.listeners.append(lambda tool: self.model.place_tool(tool))
         self.vars: dict[str, object] = {}
+        self.guard_active = False  # (GARDE-ACTIVE)
         from .record import feature_names
 
         ctl.start(feature_names(program) if recorder is not None else ())
@@ -173,6 +174,8 @@ class Executor:
             return float(self.ctl.wrench[e.index])
         if isinstance(e, ir.ETrue):
             return True
+        if isinstance(e, ir.EGuard):
+            return self.guard_active
         if isinstance(e, ir.EBin):
             out = ir.arith(e.op, self.value(e.left), self.value(e.right))
             if out is None:
@@ -261,12 +264,19 @@ class Executor:
 
     def _go(self, targets, mode, speed, guards) -> None:
         if guards:
-            fired = self.ctl.guarded(targets, [(g.sensor, g.threshold) for g in guards])
-            if fired is not None:
-                self.record.outcome = "guard"
-                self.record.detail["guard"] = [guards[i].text for i in fired]
+            self._stopped(guards, self.ctl.guarded(targets, [(g.sensor, g.threshold) for g in guards]))
             return
         self.ctl.move(targets, mode, speed)
+
+    def _stopped(self, guards, fired: list[int] | None) -> None:
+        """A motion watching ``guards`` ended, stopped by the guards ``fired`` (None: it was not).
+        ``(GARDE-ACTIVE)`` follows the motions that watch a GARDE contact: true when one of them stopped
+        it (the instruction's own guard, an approach meeting its contact early, does not count)."""
+        if fired is not None:
+            self.record.outcome = "guard"
+            self.record.detail["guard"] = [guards[i].text for i in fired]
+        if any(g.garde for g in guards):
+            self.guard_active = fired is not None and any(guards[i].garde for i in fired)
 
     def x_MoveJoints(self, n: ir.MoveJoints) -> None:
         self.ctl.move_joints(n.values, n.speed)
@@ -293,7 +303,14 @@ class Executor:
             self.model.release()
 
     def x_Contact(self, n: ir.Contact) -> None:
-        self.record.detail.update(primitives.contact(self.ctl, contact_spec(n)))
+        """The contact primitive; under GARDE its guards are watched at every step and stop it."""
+        try:
+            with self.ctl.watching([(g.sensor, g.threshold) for g in n.guards]):
+                self.record.detail.update(primitives.contact(self.ctl, contact_spec(n)))
+        except GuardStop as stop:
+            self._stopped(n.guards, stop.fired)
+            return
+        self._stopped(n.guards, None)
 
     def x_Effort(self, n: ir.Effort) -> None:
         conditions = [(s, float(self.value(v))) for s, v in n.conditions]

@@ -32,7 +32,7 @@ from lmobj.compiler.model import Model
 
 from . import lm_syntax as S
 from . import primitives
-from .controller import Controller, ContactFailure, Options, Report, RunFailure, pose_json
+from .controller import Controller, ContactFailure, GuardStop, Options, Report, RunFailure, pose_json
 
 MAX_LOOP = 10_000  # a TANTQUE that runs this many times stops the program (the LM has no bound of its own)
 
@@ -92,6 +92,7 @@ class LMRun:
         self.binds: dict[str, tuple[str, Pose]] = {}  # frame variable -> (parent, frame2parent)
         self.speed, self.mode = 1.0, "LIBRE"
         self.last_failure: str | None = None
+        self.armed: list = []  # armer's guards, for the next motion function
         self.stmt: S.Stmt | None = None
         ctl.start(())
 
@@ -434,6 +435,9 @@ class LMRun:
         if f in D.MOTION_FUNCTIONS:
             return self.motion_function(e)
         args = [self.value(a) for a in e.args]
+        if f == "armer":  # armer(n, tabcapt, tabseuil): the guards the next motion function watches
+            self.armed = self.guards(args, 0)
+            return 1.0
         if f == "vect":
             return np.array([float(a) for a in args])
         if f == "quat":
@@ -485,17 +489,24 @@ class LMRun:
         args = [self.value(a) for a in e.args]
         if D.FUNCTIONS[f][0][0] == D.FRAME:  # the frame that moves: ROBOT or a frame bound to it
             args[0] = self.robot_frame(e.args[0])
+        armed, self.armed = self.armed, []
         if f == "dplgarde":
-            return self.dplgarde(e, args)
+            return self.dplgarde(e, args, armed)
         action = self.contact_function(f, args)
         kind = "effort" if f == "effort" else "retreat" if f == "sprctct" else "contact"
         spec = action if isinstance(action, primitives.ContactSpec) else None
 
         def body(rec):
             try:
-                detail = primitives.contact(self.ctl, spec) if spec is not None else action()
+                with self.ctl.watching(armed):
+                    detail = primitives.contact(self.ctl, spec) if spec is not None else action()
                 if detail:
                     rec.detail.update(detail)
+            except GuardStop as stop:  # an armed guard stopped it: 2
+                rec.outcome = "guard"
+                rec.detail["guard"] = [_guard_text(armed[i]) for i in stop.fired]
+                self.last_failure = None
+                return 2.0
             except ContactFailure as c:  # the function returns 0: the program decides (ECHEC)
                 rec.outcome = "failed"
                 rec.detail["failure"] = c.message
@@ -558,15 +569,17 @@ class LMRun:
                                       tuple(turn_axes), np.asarray(t.pose.t, float), D.MOMENT, kept=tuple(kept),
                                       what=what)
 
-    def dplgarde(self, e: S.Call, a: list):
-        """dplgarde(frame, goal | displacement, n, tabcapt, tabseuil): 1 when a guard stopped the move."""
+    def dplgarde(self, e: S.Call, a: list, armed: list):
+        """dplgarde(frame, goal | displacement, n, tabcapt, tabseuil): 1 when one of its guards stopped
+        the move, 2 when one of ``armed`` (armer's) did, 0 when it was not stopped."""
         offset = a[0]
         if isinstance(a[1], Frame):
             target = concat(offset.inverse(), a[1].pose)
         else:
             F = concat(offset, self.ctl.tool_cmd)
             target = concat(offset.inverse(), concat(a[1].pose, F))
-        guards = self.guards(a, 2)
+        own = self.guards(a, 2)
+        guards = own + armed
 
         def body(rec):
             self.ghost(target)
@@ -574,7 +587,8 @@ class LMRun:
             if fired is None:
                 return 0.0
             rec.outcome = "guard"
-            return 1.0
+            rec.detail["guard"] = [_guard_text(guards[i]) for i in fired]
+            return 2.0 if any(i >= len(own) for i in fired) else 1.0
         return self.act(e, "guarded", body, instr="dplgarde", threshold=guards[0] if guards else None)
 
     # -- arguments -----------------------------------------------------------------------------------
@@ -670,3 +684,9 @@ _STATEMENTS = {S.Assign: LMRun.s_assign, S.MoveTo: LMRun.s_move_to, S.MoveBy: LM
 #: statements that act on the cell, and their kind in the report (contact functions make their own entry)
 _ACTIONS = {S.MoveTo: "move", S.MoveBy: "move", S.MoveAxis: "joints", S.MoveAxes: "joints", S.Bind: "bind",
             S.Unbind: "unbind", S.Gripper: "gripper", S.Save: "save", S.Load: "load", S.History: "history"}
+
+
+def _guard_text(guard) -> str:
+    """A guard in a report: its sensor and threshold (the LM knows no relation names)."""
+    sensor, threshold = guard
+    return f"{D.SENSORS[sensor]} {threshold:+g}"

@@ -57,6 +57,8 @@ def expr(e) -> dict:
         return {"sensor": ir.SENSORS[e.index]}
     if isinstance(e, ir.ETrue):
         return {"true": True}
+    if isinstance(e, ir.EGuard):
+        return {"guard_active": True}
     if isinstance(e, (ir.EBin, ir.ECmp)):
         return {"op": e.op, "left": expr(e.left), "right": expr(e.right)}
     if isinstance(e, ir.ENot):
@@ -86,7 +88,7 @@ def relation(r: ir.RelRef) -> dict:
 
 
 def guard(g: ir.Guard) -> dict:
-    return {"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold}
+    return {"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold, "garde": g.garde}
 
 
 def node(n: ir.Node) -> dict:
@@ -126,7 +128,8 @@ def node(n: ir.Node) -> dict:
             "sensor": ir.SENSORS[n.sensor], "threshold": n.threshold, "dis_max": n.dis_max, "eps": n.eps,
             "irot": n.irot, "rotation_frame": _v(n.rotation_frame), "moment_limit": n.moment_limit,
             "rotation": None if n.rotation is None else {"axis": _v(n.rotation), "point": _v(n.rotation_point)},
-            "maintained": [maintained(m) for m in n.maintained], "suivant": n.suivant})
+            "maintained": [maintained(m) for m in n.maintained], "suivant": n.suivant,
+            "guards": [guard(g) for g in n.guards]})
     elif isinstance(n, ir.Effort):
         out.update({"direction": _v(n.direction), "dis_max": n.dis_max,
                     "conditions": [{"sensor": ir.SENSORS[s], "above": expr(v)} for s, v in n.conditions]})
@@ -284,6 +287,8 @@ class _Reader:
             return ir.ESensor(self.sensor(e["sensor"]))
         if "true" in e:
             return ir.ETrue()
+        if "guard_active" in e:
+            return ir.EGuard()
         if "op" in e:
             op = e["op"]
             cls = ir.EBin if op in ("+", "-", "*", "/") else ir.ECmp if op in ("=", "<", ">", "<=", ">=") else None
@@ -318,7 +323,8 @@ class _Reader:
         return ir.RelRef(str(r["relation"]), self.entity(r["mover"]), self.entity(r["fixed"]))
 
     def guard(self, g) -> ir.Guard:
-        return ir.Guard(str(g["relation"]), self.sensor(g["sensor"]), self.num(g["threshold"]))
+        return ir.Guard(str(g["relation"]), self.sensor(g["sensor"]), self.num(g["threshold"]),
+                        bool(g.get("garde", True)))
 
     def maintained(self, m) -> ir.Maintained:
         return ir.Maintained(str(m["relation"]), self.sensor(m["sensor"]), self.num(m["threshold"]),
@@ -370,7 +376,8 @@ class _Reader:
                 rotation_frame=self.vec(d["rotation_frame"]), moment_limit=self.num(d["moment_limit"]),
                 rotation=None if rot is None else self.vec(rot["axis"]),
                 rotation_point=None if rot is None else self.vec(rot["point"]),
-                maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]), **kw)
+                maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]),
+                guards=tuple(self.guard(g) for g in d.get("guards", [])), **kw)
         if kind == "Effort":
             return ir.Effort(direction=self.vec(d["direction"]), dis_max=self.num(d["dis_max"]), conditions=tuple(
                 (self.sensor(c["sensor"]), self.expr(c["above"])) for c in d["conditions"]), **kw)

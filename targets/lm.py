@@ -159,6 +159,22 @@ class _Writer:
     def check(self, n: ir.Node, what: str) -> None:
         self.say(f"SI iret = 0 ALORS ECHEC({n.line or 0}, {string(what)}) FINSI ;")
 
+    def arm(self, guards) -> bool:
+        """``armer``: the GARDE contacts among ``guards``, watched by the next motion function (which
+        returns 2 when one of them stops it); whether there were any."""
+        garde = [g for g in guards if g.garde]
+        if not garde:
+            return False
+        self.max_table = max(self.max_table, len(garde))
+        for i, g in enumerate(garde, start=1):
+            self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
+        self.say(f"armer({len(garde)}, tabcapt, tabseuil) ;")
+        return True
+
+    def guard_var(self) -> str:
+        """The BOOLEEN that ``(GARDE-ACTIVE)`` reads (FAUX until a GARDE contact stops a motion)."""
+        return self.var_scratch("garde", D.BOOL)
+
     def tables(self, triples) -> str:
         """Fill tabcapt/tabseuil/tabvap; the count to pass (thesis §4.3.1)."""
         self.max_table = max(self.max_table, len(triples))
@@ -180,6 +196,8 @@ class _Writer:
             return D.SENSORS[e.index]
         if isinstance(e, ir.ETrue):
             return "VRAI"
+        if isinstance(e, ir.EGuard):
+            return self.guard_var()
         if isinstance(e, ir.EBin):
             return f"({self.expr(e.left)} {e.op} {self.expr(e.right)})"
         if isinstance(e, ir.ECmp):
@@ -258,18 +276,25 @@ class _Writer:
         if mobile != "ROBOT":
             self.say(f"LIER {mobile} A ROBOT PAR {transform(n.frame_in_tool)} ;")
         if n.guards:  # dplgarde stops when a sensor passes its threshold; through each VIA frame in turn
-            self.max_table = max(self.max_table, len(n.guards))
-            for i, g in enumerate(n.guards, start=1):
-                self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
+            own = [g for g in n.guards if not g.garde]
+            # a motion guarded by its GARDE alone passes the GARDE as its own guards (dplgarde returns 1
+            # when one stops it); with an approach's own guard as well, the GARDE is armed (returns 2)
+            only_garde = not own
             steps = list(vias) + [goal]
             for k, step in enumerate(steps):
-                call = f"iret := dplgarde({mobile}, {step}, {len(n.guards)}, tabcapt, tabseuil)"
+                armed = False if only_garde else self.arm(n.guards)
+                mine = list(n.guards) if only_garde else own
+                self.max_table = max(self.max_table, len(mine))
+                for i, g in enumerate(mine, start=1):
+                    self.say(f"tabcapt[{i}] := {g.sensor} ; tabseuil[{i}] := {num(g.threshold)} ;")
+                self.say(f"iret := dplgarde({mobile}, {step}, {len(mine)}, tabcapt, tabseuil) ;")
+                if only_garde:
+                    self.say(f"{self.guard_var()} := (iret = 1) ;")
+                elif armed:
+                    self.say(f"{self.guard_var()} := (iret = 2) ;")
                 if k + 1 < len(steps):
-                    self.say(f"{call} ;")
                     self.say("SI iret = 0 ALORS")
                     self.indent += 1
-                else:
-                    self.say(f"{call} ;")
             for _ in steps[1:]:
                 self.indent -= 1
                 self.say("FINSI ;")
@@ -303,6 +328,7 @@ class _Writer:
         if n.moment_limit != D.MOMENT:
             raise _Refuse(f"the contact functions cancel moments below {D.MOMENT:g} N·m, not {n.moment_limit:g}")
         seuil, dismax = num(n.threshold), num(n.dis_max)
+        armed = self.arm(n.guards)
         count = self.tables(n.maintained) if n.maintained else "0"
         tabs = f"{count}, tabcapt, tabseuil, tabvap"
         frame = transform(Pose.from_translation(n.rotation_frame))
@@ -342,6 +368,8 @@ class _Writer:
                     self.say(f"iret := ctctplpl({frame}, {n.sensor}, {seuil}, {dismax}, {tabs}) ;")
                 else:
                     self.say(f"iret := contact{'xyz'[k]}({frame}, {seuil}, {dismax}) ;")
+        if armed:
+            self.say(f"{self.guard_var()} := (iret = 2) ;")
         self.check(n, f"contact {n.solved.residuals[0][0] if n.solved and n.solved.residuals else n.kind}")
 
     def n_Effort(self, n: ir.Effort) -> None:
@@ -500,6 +528,8 @@ class _Writer:
             pose = self.frames[f]
             if pose is not None:
                 self.say(f"{f} := REPERE({vect(pose.t)}, {quat(pose.quaternion())}) ;")
+        if "garde" in self.names.by_source and self.names("garde") in self.scratch:
+            self.say(f"{self.names('garde')} := FAUX ;")
         header = self.lines
         return "\n".join(header + body + ["FIN ."]) + "\n"
 

@@ -50,14 +50,14 @@ def test_maintained_contacts_on_faces_at_80_degrees_seat_the_prism_exactly():
 
 
 def test_an_oblique_push_moves_along_its_direction_and_what_is_stacked_follows():
-    """Pushing along (2 1 0) against a stop 50 mm away, keeping the table: the block goes 50 mm in x and
-    25 mm in y (before, the model moved it along the stop's normal only); the wedge stacked on it is a
+    """Pushing along (2 1 0) against a stop 8 mm away, keeping the table: the block goes 8 mm in x and
+    4 mm in y (before, the model moved it along the stop's normal only); the wedge stacked on it is a
     target on the block, which follows where the run really left it."""
     ir = ir_of(CONF / "pousse-oblique.lmo")
-    assert np.allclose(ir["final_model"]["bloc"]["position"], [490, 45, 20], atol=1e-6)
-    assert np.allclose(ir["final_model"]["cale"]["position"], [490, 45, 50], atol=1e-6)
+    assert np.allclose(ir["final_model"]["bloc"]["position"], [490, 24, 20], atol=1e-6)
+    assert np.allclose(ir["final_model"]["cale"]["position"], [490, 24, 50], atol=1e-6)
     push = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"][1]
-    assert np.allclose(np.array(push["transform_world"])[:3, 3], [50, 25, 0], atol=1e-6)
+    assert np.allclose(np.array(push["transform_world"])[:3, 3], [8, 4, 0], atol=1e-6)
     stack = next(n for n in nodes(ir["instructions"]) if n["line"] == 13)
     assert stack["node"] == "MoveFrame" and stack["anchor"] == "bloc"
     assert compile_program(CONF / "pousse-oblique.lmo", target="lm").ok  # and LM says it
