@@ -88,6 +88,7 @@ class InstrRecord:
     peak_force: float = 0.0
     detail: dict = field(default_factory=dict)
     source_line: int | None = None  # the LM-OBJ line an LM statement comes from, when known
+    column: int | None = None  # where the instruction (IR) or statement (LM) starts on ``line``
 
 
 @dataclass
@@ -322,6 +323,9 @@ class Controller:
         """Open the report entry of an instruction that acts on the cell."""
         self.current = where
         rec = InstrRecord(line, instr, kind, source_line=source_line)
+        span = getattr(where, "span", None)
+        if span is not None:  # tells two instructions on one line apart (the summary's count)
+            rec.column = span.file.line_col(span.start)[1]
         self.record = rec
         self.report.instructions.append(rec)
         rec._t0 = self.sim.time  # type: ignore[attr-defined]
