@@ -27,18 +27,36 @@ SOLID = {True: [150, 150, 160, 255], False: [230, 140, 40, 255]}
 
 
 def _import_rerun():
-    os.environ.setdefault("RERUN_ANALYTICS", "0")  # no usage data from a spawned viewer
     import rerun as rr
     import rerun.blueprint as rrb
 
     return rr, rrb
 
 
-def blueprint(rrb):
-    """The default layout: the 3D scene, force and moment plots, the instruction log."""
+def viewer_env(environ=None) -> dict:
+    """The environment of a spawned viewer, with Rerun's analytics off. rerun-sdk 0.46's viewer reads
+    no ``RERUN_ANALYTICS``; its analytics pipeline is not started when ``CI`` is set (``Analytics
+    disabled on CI`` in its debug log), unless ``FORCE_RERUN_ANALYTICS`` forces it: so ``CI=1``, and
+    ``FORCE_RERUN_ANALYTICS`` removed. (``rerun analytics disable`` would change the user's settings
+    for good; this changes only the viewer we start.)"""
+    env = dict(os.environ if environ is None else environ)
+    env.pop("FORCE_RERUN_ANALYTICS", None)
+    env["CI"] = "1"
+    return env
+
+
+def blueprint(rrb, view=None):
+    """The default layout: the 3D scene looking at the work area (``view``: (eye, target) in mm, see
+    :func:`lmobj.runtime.view.viewpoint`), the force and moment plots, the instruction log; the time
+    panel open on ``sim_time``, the blueprint and selection panels folded."""
+    eye = None
+    if view is not None:
+        e, t = view
+        eye = rrb.EyeControls3D(position=[float(v) for v in e], look_target=[float(v) for v in t],
+                                eye_up=[0.0, 0.0, 1.0])
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="cell"),
+            rrb.Spatial3DView(origin="world", name="cell", eye_controls=eye),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="sensor/force", name="forces (N, tool frame)"),
                 rrb.TimeSeriesView(origin="sensor/moment", name="moments (N·m, tool frame)"),
@@ -46,7 +64,9 @@ def blueprint(rrb):
             ),
             column_shares=[3, 2],
         ),
-        collapse_panels=True,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="expanded", timeline="sim_time"),
     )
 
 
@@ -64,11 +84,12 @@ def _quat_xyzw(pose):
 
 class Recorder:
     def __init__(self, name: str, world, *, path: Path | None = None, spawn: bool = False,
-                 application_id: str = "lmobj"):
+                 application_id: str = "lmobj", features=None, recording_id: str | None = None):
         rr, rrb = _import_rerun()
-        self.rr, self.world = rr, world
-        self.rec = rr.RecordingStream(application_id, recording_id=name)
-        bp = blueprint(rrb)
+        self.rr, self.rrb, self.world = rr, rrb, world
+        self.features = set(features or ())  # drawn, and framed by the 3D view
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id or name)
+        self.rec.set_log_time_enabled(False)  # the timelines are sim_time and instruction only
         sinks = []
         if path is not None:
             sinks.append(rr.FileSink(str(path)))
@@ -79,7 +100,6 @@ class Recorder:
                 sinks.append(rr.GrpcSink(url))
         if sinks:
             self.rec.set_sinks(*sinks)
-        self.rec.send_blueprint(bp, make_active=True, make_default=True)
         self._buf: dict = {}
         self.index = 0
         self.threshold: tuple | None = None  # (sensor, value) watched now
@@ -99,7 +119,7 @@ class Recorder:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
-        env = {**os.environ, "RERUN_ANALYTICS": "0"}
+        env = viewer_env()
         try:
             self.viewer = subprocess.Popen([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", "--port", str(port)],
                                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -128,8 +148,13 @@ class Recorder:
 
     # -- static scene ----------------------------------------------------------------------------
     def start(self, ex, features=()) -> None:
-        """The static scene; ``features``: the names of the features to draw on their solids."""
+        """The layout and the static scene; ``features``: the names of the features to draw on their
+        solids (with those given to the recorder), which the 3D view frames with the moving parts."""
+        from .view import viewpoint
+
         rr, rec = self.rr, self.rec
+        features = set(features) | self.features
+        rec.send_blueprint(blueprint(self.rrb, viewpoint(self.world, features)), make_active=True, make_default=True)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         movable = set()
         for name, body in ex.sim.bodies.items():
@@ -181,21 +206,22 @@ class Recorder:
                 base = "world/features"
             path = f"{base}/{_part(f.name)}"
             if f.polygon is not None:
-                rec.log(path, rr.LineStrips3D([np.vstack([f.polygon, f.polygon[:1]])], labels=[f.name]), static=True)
+                rec.log(path, rr.LineStrips3D([np.vstack([f.polygon, f.polygon[:1]])], labels=[f.name],
+                                              show_labels=False), static=True)
             elif f.segment is not None:
-                rec.log(path, rr.LineStrips3D([f.segment], labels=[f.name]), static=True)
+                rec.log(path, rr.LineStrips3D([f.segment], labels=[f.name], show_labels=False), static=True)
             elif f.vector is not None:  # a plane, line or axis without extent: 60 mm of it
                 if f.kind.value in ("PLAN", "FACE"):
                     u = np.cross(f.vector, [1, 0, 0] if abs(f.vector[0]) < 0.9 else [0, 1, 0])
                     u /= np.linalg.norm(u)
                     v = np.cross(f.vector, u)
                     sq = [f.point + 30 * (a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))]
-                    rec.log(path, rr.LineStrips3D([sq], labels=[f.name]), static=True)
+                    rec.log(path, rr.LineStrips3D([sq], labels=[f.name], show_labels=False), static=True)
                 else:
                     rec.log(path, rr.LineStrips3D([[f.point - 30 * f.vector, f.point + 30 * f.vector]],
-                                                  labels=[f.name]), static=True)
+                                                  labels=[f.name], show_labels=False), static=True)
             else:
-                rec.log(path, rr.Points3D([f.point], radii=[1.5], labels=[f.name]), static=True)
+                rec.log(path, rr.Points3D([f.point], radii=[1.5], labels=[f.name], show_labels=False), static=True)
 
     def _robot_geometry(self, ex) -> None:
         """Each robot link's visual shapes (PyBullet's, from the URDF), in the link's frame."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 
 import numpy as np
@@ -15,7 +16,6 @@ from test_runtime import EX
 
 rr = pytest.importorskip("rerun")
 pytest.importorskip("datafusion")  # rerun-sdk[catalog]
-os.environ["RERUN_ANALYTICS"] = "0"
 
 
 def record(program, out, **options):
@@ -33,11 +33,25 @@ def runs(tmp_path_factory):
     failed = record(EX / "annexe-a" / "simplifie.lmo", d / "failed.rrd", displace=(("coin", (0, 0, -20)),))
     peg = record(EX / "goujon" / "goujon.lmo", d / "peg.rrd", uncertainty=(1.0, 1.0), seed=0)
     assert ok.status == "ok" and failed.status == "failed" and peg.status == "ok"
-    with rr.server.Server(host="127.0.0.1", datasets={"ok": [str(d / "ok.rrd")], "failed": [str(d / "failed.rrd")],
+    with no_analytics(), rr.server.Server(host="127.0.0.1", datasets={"ok": [str(d / "ok.rrd")], "failed": [str(d / "failed.rrd")],
                                                       "peg": [str(d / "peg.rrd")]}) as server:
         client = server.client()
         yield {name: (report, client.get_dataset(name))
                for name, report in (("ok", ok), ("failed", failed), ("peg", peg))}
+
+
+@contextlib.contextmanager
+def no_analytics():
+    """Rerun's analytics off for the catalog server (rerun-sdk 0.46 reads ``CI``, not
+    ``RERUN_ANALYTICS``: see ``viewer_env``), only while it runs."""
+    from lmobj.runtime.record import viewer_env
+
+    with pytest.MonkeyPatch.context() as m:
+        for k in ("CI", "FORCE_RERUN_ANALYTICS"):
+            m.delenv(k, raising=False)
+        for k, v in viewer_env({}).items():
+            m.setenv(k, v)
+        yield
 
 
 def table(dataset, contents, index="sim_time"):
@@ -119,7 +133,7 @@ def test_cli_failed_run_still_writes_a_readable_recording(tmp_path):
     p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "annexe-a" / "simplifie.lmo"),
                         "--displace", "coin=0,0,-20", "--rerun", str(out)], capture_output=True, text=True)
     assert p.returncode == 3, p.stderr
-    with rr.server.Server(host="127.0.0.1", datasets={"cli": [str(out)]}) as server:
+    with no_analytics(), rr.server.Server(host="127.0.0.1", datasets={"cli": [str(out)]}) as server:
         ds = server.client().get_dataset("cli")
         texts = [t[0] for t in column(table(ds, ["/log/instructions"], "instruction"), "/log/instructions",
                                       "TextLog:text")]
@@ -157,3 +171,57 @@ def test_every_frame_move_has_its_target_as_a_ghost(runs):
     moves = {k for k, r in enumerate(report.instructions, start=1) if r.node in ("MoveFrame", "RuntimeSolve")}
     assert any(r.instr == "CORRIGER" for r in report.instructions)
     assert moves <= ghosts, sorted(moves - ghosts)
+
+
+def test_feature_labels_are_kept_but_not_drawn_and_no_log_time(runs):
+    """Labels that do not pile up: a feature's name is its label (shown on hover) but not drawn; the
+    timelines are sim_time and instruction only (the recording opens on sim_time, not log_time)."""
+    _, ds = runs["ok"]
+    df = table(ds, ["/world/solids/bloc/features/**"], index=None)  # static data
+    shown = column(df, "/world/solids/bloc/features/face-F1", "LineStrips3D:show_labels")
+    labels = column(df, "/world/solids/bloc/features/face-F1", "LineStrips3D:labels")
+    assert shown and [bool(v[0]) for v in shown] == [False] and labels[0][0] == "face-F1"
+    indexes = {c.name for c in ds.schema().index_columns()}
+    assert {"sim_time", "instruction"} <= indexes and "log_time" not in indexes, indexes
+
+
+def test_default_blueprint_frames_the_work_area_with_the_time_panel_open_on_sim_time():
+    import rerun.blueprint as rrb
+
+    from lmobj.runtime.record import blueprint
+    from lmobj.runtime.view import viewpoint, work_area
+
+    r = compile_program(EX / "goujon" / "goujon.lmo", target=None)
+    from lmobj.runtime.record import feature_names
+
+    features = feature_names(r.ir)
+    bp = blueprint(rrb, viewpoint(r.world, features))
+    assert (bp.time_panel.state, bp.time_panel.timeline) == ("expanded", "sim_time")
+    assert bp.blueprint_panel.state == "collapsed" and bp.selection_panel.state == "collapsed"
+    view = bp.root_container.contents[0]
+    eye = view.properties["EyeControls3D"]
+    position = np.array(eye.position.as_arrow_array().to_pylist()[0])
+    target = np.array(eye.look_target.as_arrow_array().to_pylist()[0])
+    lo, hi = work_area(r.world, features)
+    assert np.all(lo <= target) and np.all(target <= hi)
+    assert 250 <= np.linalg.norm(position - target) <= 1200  # mm: the parts fill the view, not the arm
+
+
+def test_the_spawned_viewer_is_told_to_send_nothing(tmp_path):
+    """The environment a spawned viewer gets, and the viewer binary reading it: with it, rerun-sdk's
+    viewer logs that its analytics pipeline is off and writes no analytics configuration."""
+    import subprocess
+    import sys
+
+    from lmobj.runtime.record import viewer_env
+
+    env = viewer_env({"FORCE_RERUN_ANALYTICS": "1", "PATH": os.environ.get("PATH", ""), "KEEP": "1"})
+    assert env["CI"] == "1" and "FORCE_RERUN_ANALYTICS" not in env and env["KEEP"] == "1"
+    home = tmp_path / "home"
+    home.mkdir()
+    env.update(HOME=str(home), XDG_CONFIG_HOME=str(home / "config"), XDG_DATA_HOME=str(home / "data"),
+               RUST_LOG="re_analytics=debug")
+    p = subprocess.run([sys.executable, "-m", "rerun", "analytics", "config"], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert "Analytics disabled on CI" in p.stdout + p.stderr, p.stdout + p.stderr
+    assert not list(home.rglob("analytics.json"))
