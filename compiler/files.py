@@ -83,12 +83,18 @@ def output_problem(path: Path | str, option: str, inputs: Iterable[Input] = ()) 
     return None
 
 
-def write_atomically(path: Path | str, text: str, *, inputs: Iterable[Input] = ()) -> None:
-    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` by the rules of this module. Raises
-    ``OSError`` (:class:`OutputRefused` for a folder or an input) for the caller to report."""
+def write_atomically(path: Path | str, text: str | bytes, *, inputs: Iterable[Input] = ()) -> None:
+    """Write ``text`` (UTF-8, ``\\n`` line ends; or ``bytes`` as they are, e.g. an image) to ``path``
+    by the rules of this module. Raises ``OSError`` (:class:`OutputRefused` for a folder or an input)
+    for the caller to report."""
     if is_stdio(path):
-        sys.stdout.write(text)
-        sys.stdout.flush()
+        if isinstance(text, bytes):
+            sys.stdout.flush()
+            sys.stdout.buffer.write(text)
+            sys.stdout.buffer.flush()
+        else:
+            sys.stdout.write(text)
+            sys.stdout.flush()
         return
     reason = _refusal(path, inputs)
     if reason is not None:
@@ -99,7 +105,7 @@ def write_atomically(path: Path | str, text: str, *, inputs: Iterable[Input] = (
         st = os.stat(target)
     except FileNotFoundError:
         st = None
-    data = text.encode("utf-8")
+    data = text if isinstance(text, bytes) else text.encode("utf-8")
     if st is not None and not stat.S_ISREG(st.st_mode):
         with open(target, "wb") as f:  # a device or a FIFO: in place (a folder was refused above)
             f.write(data)

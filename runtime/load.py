@@ -5,7 +5,9 @@ Three inputs, told apart by their suffix (docs/runtime.md):
 - ``prog.lmo`` — an LM-OBJ program, compiled now (check, lower: :func:`lmobj.compiler.pipeline.compile_program`);
 - ``prog.json`` — the IR a compiler wrote (``lmobjc --target ir``), read back by :func:`lmobj.targets.ir.load`;
 - ``prog.lm`` — an LM program (``lmobjc``'s default target, or written by hand), parsed and checked by
-  :mod:`.lm_syntax` and :mod:`.lm_check`.
+  :mod:`.lm_syntax` and :mod:`.lm_check`;
+- ``-`` — an LM-OBJ program read from standard input (named ``<stdin>``; INIT-GEO's path is relative
+  to the current folder), compiled as a ``.lmo``.
 
 The cell is the world file: ``--world``, else the one the input names (the IR's ``world``, the LM's
 ``MONDE``), relative to the input's folder. Nothing here imports the simulator.
@@ -17,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lmobj.compiler.diagnostics import Diagnostic, Diagnostics
+from lmobj.compiler.files import is_stdio
 from lmobj.compiler.pipeline import compile_program, load_world, read_source
 
 KINDS = {".lmo": "lmo", ".json": "ir", ".lm": "lm"}
@@ -32,6 +35,7 @@ class Loaded:
     world: object | None = None
     internal_error: bool = False
     error: str | None = None  # a problem with the file itself (not located in it)
+    world_path: Path | None = None  # the world file read (outputs must not overwrite it)
 
     @property
     def ok(self) -> bool:
@@ -45,6 +49,8 @@ class Loaded:
 
 
 def kind_of(path: Path) -> str | None:
+    if is_stdio(path):
+        return "lmo"
     return KINDS.get(path.suffix.lower())
 
 
@@ -52,7 +58,8 @@ def load(path: Path, world: Path | None = None) -> Loaded:
     kind = kind_of(path)
     if kind == "lmo":
         r = compile_program(path, target=None, world=world)
-        return Loaded("lmo", r.diagnostics, ir=r.ir if r.ok else None, world=r.world, internal_error=r.internal_error)
+        return Loaded("lmo", r.diagnostics, ir=r.ir if r.ok else None, world=r.world, internal_error=r.internal_error,
+                      world_path=r.world_path)
     if kind == "ir":
         return _load_ir(path, world)
     if kind == "lm":
@@ -80,6 +87,7 @@ def _load_ir(path: Path, world: Path | None) -> Loaded:
         out.error = f"{path} names no world file: give it with --world"
         return out
     out.world = load_world(where, diags)
+    out.world_path = where
     out.diagnostics = diags.sorted()
     return out
 
@@ -104,6 +112,7 @@ def _load_lm(path: Path, world: Path | None) -> Loaded:
             else:
                 where = world if world is not None else path.parent / out.lm.world
                 out.world = load_world(where, diags, None if world is not None else span)
+                out.world_path = where
             out.symbols = check_lm(out.lm, diags, out.world)
     except RecursionError:
         diags.error("E017", "the LM program is nested too deeply", None)
