@@ -5,6 +5,7 @@ interpreter's own faults stop a run at the statement."""
 from __future__ import annotations
 
 import random
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -355,7 +356,7 @@ def test_the_compiled_files_run_from_the_command_line(tmp_path):
         report = tmp_path / f"{path.suffix[1:]}.json"
         r = _lmobj("run", str(path), "--report", str(report), cwd=tmp_path)
         assert r.returncode == 0, r.stderr
-        assert f"ok: {path} ran to its end" in r.stdout and "bloc: (" in r.stdout
+        assert f"ok: {path} ran to its end" in r.stdout and re.search(r"^  bloc +\d", r.stdout, re.M), r.stdout
         assert json.loads(report.read_text())["input"] == {".lm": "lm", ".json": "ir"}[path.suffix]
 
 

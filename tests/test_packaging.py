@@ -140,7 +140,7 @@ def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     r = subprocess.run([str(bindir / run_cmd[0]), *run_cmd[1:]], capture_output=True, text=True, cwd=outside,
                        timeout=300)  # the installed runtime runs it headless and prints the outcome
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "ran to its end" in r.stdout and "bloc: (" in r.stdout
+    assert "ran to its end" in r.stdout and re.search(r"^  bloc +\d", r.stdout, re.M), r.stdout  # its pose
     r = subprocess.run([str(bindir / "lmobj"), "--version"], capture_output=True, text=True, cwd=outside, timeout=60)
     assert r.returncode == 0 and r.stdout.startswith("lmobj 0.1.0")
 
