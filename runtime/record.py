@@ -1,14 +1,16 @@
 """Rerun recording of a simulated run (``lmobj run --rerun out.rrd``, ``--spawn``; docs/rerun.md).
 
 :class:`Recorder` is the controller's hook (``Controller(..., recorder=…)``, :mod:`.controller`), the same
-for an IR run and an LM run: ``start`` logs the static scene, ``step`` is called after every control
-step, ``begin``/``end`` around every executed instruction (an IR node, or an LM statement that acts on
-the cell), ``target`` for targets known only at run time, ``finish`` once at the end (also after a
-failure). Per-step data (poses, F/T, thresholds, the tool's
-position) is only appended to arrays in ``step`` and sent as columns (``send_columns``) at the end of
-each node, so that recording costs little: a ``log`` call per sample would double the run's time.
+for an IR run and an LM run: ``start`` sends the default blueprint (:func:`blueprint`: the 3D view on
+the work area, the time panel open on ``sim_time``) and logs the static scene, ``step`` is called
+after every control step, ``begin``/``end`` around every executed instruction (an IR node, or an LM
+statement that acts on the cell), ``target`` for targets known only at run time, ``finish`` once at
+the end (also after a failure). Per-step data (poses, F/T, thresholds, the tool's position) is only
+appended to arrays in ``step`` and sent as columns (``send_columns``) at the end of each node, so that
+recording costs little: a ``log`` call per sample would double the run's time.
 Units: millimetres, newtons, N·m, seconds; timelines ``sim_time`` (simulated seconds) and
-``instruction`` (the index of the executed instruction, from 1).
+``instruction`` (the index of the executed instruction, from 1), and no ``log_time``. Feature labels are
+logged but not drawn. A viewer started by ``--spawn`` gets :func:`viewer_env` (analytics off).
 """
 
 from __future__ import annotations
