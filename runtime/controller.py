@@ -102,6 +102,7 @@ class InstrRecord:
     peak_force: float = 0.0
     detail: dict = field(default_factory=dict)
     source_line: int | None = None  # the LM-OBJ line an LM statement comes from, when known
+    column: int | None = None  # where the instruction (IR) or statement (LM) starts on ``line``
 
 
 @dataclass
@@ -154,8 +155,9 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
 def displaced(pose: Pose, rng: np.random.Generator, pos_mm: float, ang_deg: float) -> Pose:
     """``pose`` in all six degrees of freedom: moved by a length uniform in [0, ``pos_mm``] along a
     direction uniform on the sphere (x, y and z), and turned by an angle uniform in [−``ang_deg``,
-    ``ang_deg``] about an axis uniform on the sphere through its origin. A movable part displaced into
-    or above its support settles on it before the program starts."""
+    ``ang_deg``] about an axis uniform on the sphere through its origin. A movable part is then raised
+    where that would put it lower than the model does (into its support) and settles on its support
+    before the program starts (:func:`true_poses`)."""
     d, r = _unit(rng), rng.uniform(0.0, pos_mm)
     axis, angle = _unit(rng), math.radians(rng.uniform(-ang_deg, ang_deg))
     return Pose(axis_angle_to_matrix(axis, angle) @ pose.R, pose.t + r * d)
@@ -177,12 +179,30 @@ def true_poses(world, options: Options, rng: np.random.Generator) -> dict[str, P
     tool = world.robot.tool
     out = {s.name: (displaced(s.pose, rng, pos_mm, ang_deg) if (pos_mm or ang_deg) else s.pose)
            for s in world.solids if s is not tool}
+    for s in world.solids:  # a movable part is never put into its support: at most as low as the model says
+        if s is not tool and not s.is_fixed and out[s.name] is not s.pose:
+            lift = _lowest(s, s.pose) - _lowest(s, out[s.name])
+            if lift > 0:
+                out[s.name] = Pose(out[s.name].R, out[s.name].t + np.array([0.0, 0.0, lift]))
     for name, d in options.displace:
         if name not in out:
             raise OptionError(f"no solid `{name}` to displace (solids: {', '.join(sorted(out))})")
         p0 = out[name]
         out[name] = Pose(p0.R, p0.t + np.asarray(d, float))
     return out
+
+
+def _lowest(solid, pose: Pose) -> float:
+    """The lowest z (mm) of ``solid``'s components placed at ``pose`` (+inf when it has none)."""
+    from lmobj.compiler.convex import component_piece
+
+    low = math.inf
+    for c in solid.components:
+        piece = component_piece(c)
+        if piece is not None:
+            R, t = pose.R @ c.pose.R, pose.R @ c.pose.t + pose.t
+            low = min(low, float((piece.vertices @ R.T + t)[:, 2].min()))
+    return low if low < math.inf else 0.0
 
 
 def passed(value: float, threshold: float, eps: float = 0.0) -> bool:
@@ -399,6 +419,9 @@ class Controller:
         """Open the report entry of an instruction that acts on the cell."""
         self.current = where
         rec = InstrRecord(line, instr, kind, source_line=source_line)
+        span = getattr(where, "span", None)
+        if span is not None:  # tells two instructions on one line apart (the summary's count)
+            rec.column = span.file.line_col(span.start)[1]
         self.record = rec
         self.report.instructions.append(rec)
         rec._t0 = self.sim.time  # type: ignore[attr-defined]
