@@ -308,7 +308,11 @@ def test_a_transfer_into_an_obstacle_is_a_failure(tmp_path):
     lines.insert(at + 2, "(REALISER-S (r-robot (TRANSLAT (-1 0 0) 10)))")
     path = tmp_path / "dans-le-mur.lmo"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    report = run(path, tmp_path)
+    checked = compile_program(path, target=None)  # the static checks see the wall in the model
+    assert [(d.code, d.span.line) for d in checked.diagnostics] == [("E952", at + 3)]
+    r = compile_program(path, target=None, stop_after="lower")  # the simulator must find it by itself
+    assert r.ok, r.diagnostics
+    report = execute(r.ir, r.world, Options(), model_dir=tmp_path)
     assert report.status == "failed" and report.failure["line"] == at + 3, report.failure
     assert "an unexpected contact" in report.failure["message"] and "during a transfer" in report.failure["message"]
 
