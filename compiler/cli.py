@@ -20,12 +20,11 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Sequence
 
+from .command import EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, entry, iterations
 from .diagnostics import Diagnostic, render_human, render_json
 from .files import OutputRefused, is_stdio, output_problem, write_atomically
 from .pipeline import PASSES, Result, check_program, check_world, compile_program, display_name
 from .solve import METHODS
-
-EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
 DIAGNOSTICS_HELP = ("human (default): `file:line:col: error[CODE]: …` with the source line; json: one JSON "
                     "document. Either goes to standard error, or to --diagnostics-file")
@@ -37,23 +36,6 @@ def _version() -> str:
         return version("lmobj")
     except PackageNotFoundError:  # running from a source tree without installing
         return "0+unknown"
-
-
-def _iterations(text: str) -> int:
-    """--max-iterations: a whole number from 1 to a million."""
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if not 1 <= n <= 1_000_000:
-        raise argparse.ArgumentTypeError(f"expected a whole number of iterations from 1 to 1000000, got {text!r}")
-    return n
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's usage errors: exit 2, no traceback
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
 class _Usage(Exception):
@@ -138,7 +120,7 @@ def _check_file(path: Path, world: Path | None, stop_after: str) -> Result:
 def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     from lmobj.targets import TARGETS
 
-    parser = _Parser(prog="lmobjc", description="Compile LM-OBJ programs (.lmo) against their world (.lmw). "
+    parser = Parser(prog="lmobjc", description="Compile LM-OBJ programs (.lmo) against their world (.lmw). "
                      "Standard output carries only the compiled program; diagnostics go to standard error.")
     parser.add_argument("file", type=Path, help="the program, FILE.lmo (`-`: standard input; then INIT-GEO's "
                         "path is relative to the current folder)")
@@ -154,7 +136,7 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
                         "(parse, world, check, lower, the static checks of reach, collisions and contacts) unless "
                         "--stop-after says otherwise")
     parser.add_argument("--emit-src", action="store_true", help="LM: a comment with each instruction's source line")
-    parser.add_argument("--max-iterations", type=_iterations, metavar="N",
+    parser.add_argument("--max-iterations", type=iterations, metavar="N",
                         help="a TANTQUE stops the program after N iterations (default: the world's TANTQUE-MAX, 100)")
     parser.add_argument("--stop-after", choices=PASSES, default="static",
                         help="last pass to run (with --check; default: static, all of them; check: the front end "
@@ -215,9 +197,9 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
 
 
 def lmobj_main(argv: Sequence[str] | None = None) -> int:
-    parser = _Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds, solve situations, run programs in simulation.")
+    parser = Parser(prog="lmobj", description="LM-OBJ tools: check programs and worlds, solve situations, run programs in simulation.")
     parser.add_argument("--version", action="version", version=f"lmobj {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     p_check = sub.add_parser("check", help="check programs (.lmo) and worlds (.lmw), as lmobjc --check does",
                              description="Check programs (.lmo) and worlds (.lmw): every pass of a compilation "
                                          "and the static checks, as lmobjc --check does; no output.")
@@ -288,15 +270,5 @@ def _solve(args, diags: _Diagnostics) -> int:
     return EXIT_OK if outcome.ok else EXIT_INPUT
 
 
-def _entry(main) -> None:
-    try:
-        code = main()
-    except KeyboardInterrupt:
-        code = 130
-    except BrokenPipeError:
-        code = 0
-    sys.exit(code)
-
-
 if __name__ == "__main__":  # `python -m lmobj.compiler.cli` is lmobjc
-    _entry(lmobjc_main)
+    entry(lmobjc_main)

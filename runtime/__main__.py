@@ -1,5 +1,6 @@
 """``python -m lmobj.runtime …`` is the ``lmobj`` command."""
 
-from lmobj.compiler.cli import _entry, lmobj_main
+from lmobj.compiler.cli import lmobj_main
+from lmobj.compiler.command import entry
 
-_entry(lmobj_main)
+entry(lmobj_main)

@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_RUNTIME, EXIT_INTERNAL = 0, 1, 2, 3, 4
+from lmobj.compiler.command import EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_RUNTIME, EXIT_USAGE, iterations
 
 
 def parse_uncertainty(text: str) -> tuple[float, float]:
@@ -62,12 +62,6 @@ def _displacement(text: str):
     return name, d
 
 
-def _iterations(text: str) -> int:
-    from lmobj.compiler.cli import _iterations as parse
-
-    return parse(text)
-
-
 def add_arguments(p) -> None:
     p.add_argument("file", type=Path, help="the program: FILE.lmo (compiled now), FILE.json (lmobjc --target ir) "
                                           "or FILE.lm (an LM program)")
@@ -91,7 +85,7 @@ def add_arguments(p) -> None:
     p.add_argument("--acceleration", type=_positive, default=None, metavar="RAD_S2",
                    help="joint acceleration limit of transfers, rad/s² (m/s² for prismatic joints), scaled by "
                         "the move's speed like the URDF's velocity limits (default 4)")
-    p.add_argument("--max-iterations", type=_iterations, metavar="N",
+    p.add_argument("--max-iterations", type=iterations, metavar="N",
                    help="FILE.lmo: a TANTQUE stops the program after N iterations (default: the world's "
                         "TANTQUE-MAX, 100); a compiled FILE.json or FILE.lm has its own")
     p.add_argument("--trials", type=int, metavar="N", help="run seeds 0…N−1 and print a success table")

@@ -19,7 +19,7 @@ ANNEXE = EXAMPLES / "annexe-a" / "simplifie.lmo"
 def run(*args: str, cwd: Path = ROOT, tool: str = "lmobjc", input: str | None = None,
         umask: int = -1) -> subprocess.CompletedProcess:
     entry = "lmobjc_main" if tool == "lmobjc" else "lmobj_main"
-    code = f"import sys; from lmobj.compiler.cli import {entry}, _entry; sys.argv[0] = '{tool}'; _entry({entry})"
+    code = f"import sys; from lmobj.compiler.cli import {entry}; from lmobj.compiler.command import entry; sys.argv[0] = '{tool}'; entry({entry})"
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=cwd,
                           timeout=120, input=input if input is not None else "", umask=umask)
 

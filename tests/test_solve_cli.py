@@ -19,7 +19,7 @@ KEYS = {"mover", "transform_world", "rotation_center", "rotation_axis", "rotatio
 
 
 def lmobj(*args):
-    code = "import sys; from lmobj.compiler.cli import lmobj_main, _entry; sys.argv[0] = 'lmobj'; _entry(lmobj_main)"
+    code = "import sys; from lmobj.compiler.cli import lmobj_main; from lmobj.compiler.command import entry; sys.argv[0] = 'lmobj'; entry(lmobj_main)"
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
 
 
