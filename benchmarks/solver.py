@@ -11,8 +11,8 @@ a random ground-truth motion, relations of 1–4 random types made to hold after
    Jacobian; method "trf", since "lm" needs as many residuals as unknowns; xtol = ftol = gtol = 1e-12),
    from the same start (no motion); it counts as solved when every residual is within the tolerance our
    solver demands of a solution (1e-10 × max(1, L/10)).
-   Ours does more than find *a* solution: it also moves to the solution nearest the start (the SPEC's
-   minimal motion), and for several relations tries the exact, sequential and global methods.
+   Ours does more than find *a* solution: it also moves to the solution nearest the start (the
+   minimal motion, docs/solver.md), and for several relations tries the exact, sequential and global methods.
 2. Success rate on --success situations (1–4 relations, types drawn uniformly): the thesis's sequential
    method alone, the thesis's §3.7 strategy (the exact solve when the situation fixes the pose, the
    sequential method otherwise), and ours (auto). Success: the method returns a motion under which every

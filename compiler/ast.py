@@ -44,7 +44,7 @@ class StringLit(Node):
     value: str
 
 
-# -- expressions (SPEC §3.2) -----------------------------------------------------------------------
+# -- expressions (docs/language.md) --------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Number(Node):
@@ -152,7 +152,7 @@ class Compose(Node):
 Transform = Union[Translat, Rot, Trsf, Compose]
 
 
-# -- situations (SPEC §3.3) ------------------------------------------------------------------------
+# -- situations (docs/language.md) ---------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Relation(Node):
@@ -271,7 +271,7 @@ class Amplitude(Node):
     value: Expr  # mm for a translation, radians for a rotation (§2.3.4)
 
 
-# -- instructions (SPEC §3.2) ----------------------------------------------------------------------
+# -- instructions (docs/language.md) -------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class InitGeo(Node):
@@ -416,7 +416,7 @@ def walk_instructions(instructions: tuple[Instruction, ...]):
                 yield from walk_instructions(clause.body)
 
 
-# == worlds (SPEC §3.4) ============================================================================
+# == worlds (docs/world.md) =========================================================================
 
 @dataclass(frozen=True)
 class PoseTranslation(Node):

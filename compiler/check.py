@@ -5,7 +5,7 @@ After this pass, in a program without errors:
 * every name denotes one entity of the right kind (a relation relates features, or frames with frames;
   directions are vectors; SAISIR names a solid), and contact relations are between real entities with
   a contact primitive for their type (point–plane, line–plane, plane–plane, §4.3.2);
-* in every relation one side moves with the robot and the other does not (SPEC §3.5), on every path;
+* in every relation one side moves with the robot and the other does not (thesis §3.5), on every path;
 * SAISIR never happens while holding and LACHER never with empty hands, on any path through TANTQUE
   and COND; SAISIR's object is known (inferred from the fixed side, or named) and not fixed;
 * variables are assigned on every path before use, keep the type of their first assignment, and
@@ -576,7 +576,7 @@ class _Checker:
             some = " on some paths" if len(both) < total else ""
             self.diags.error("E201", f"both `{rel.left.text}` and `{rel.right.text}` move with the robot{some}",
                              rel.span, notes=[self._holding_note(both)],
-                             help="one side of a relation must stay where it is (SPEC §3.5)")
+                             help="one side of a relation must stay where it is (thesis §3.5)")
         if neither:
             some = " on some paths" if len(neither) < total else ""
             held = sorted({p.held for p in neither if p.held})
@@ -590,7 +590,7 @@ class _Checker:
                              rel.span, notes=[self._owner_note(left), self._owner_note(right)], help=hint)
 
     def _consistency(self, resolved: list[_Resolved], ctx: _Ctx, span) -> None:
-        """A situation of several relations must have a solution (SPEC §8, the solver's E801). It is
+        """A situation of several relations must have a solution (the solver's E801, docs/diagnostics.md). It is
         checked here when its poses are known statically: the moving side is one solid, and the fixed
         side is made of solids the program has not moved yet (later passes check the others)."""
         possibilities = sorted(ctx.state.possibilities, key=repr)

@@ -49,7 +49,7 @@ CODES: dict[str, str] = {
     "E103": "name declared twice",
     "E104": "wrong kind of entity",
     "E105": "malformed qualified name",
-    # -- relations and who moves (SPEC §3.5) ------------------------------------------------------
+    # -- relations and who moves (thesis §3.5) -----------------------------------------------------
     "E201": "both sides of a relation move",
     "E202": "neither side of a relation moves",
     "E203": "both sides of a relation belong to the same solid",
@@ -87,7 +87,7 @@ CODES: dict[str, str] = {
     "E702": "instruction after FIN-GEO",
     "E703": "RESTAURATION-BASE with nothing saved",
     "E704": "named situation used before its definition or defined twice",
-    # -- solving (SPEC §4) -------------------------------------------------------------------------
+    # -- solving (docs/solver.md) ----------------------------------------------------------------------
     "E801": "inconsistent situation",
     "E802": "the chosen solver method finds no solution",
     # -- lowering and targets --------------------------------------------------------------------

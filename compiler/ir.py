@@ -1,5 +1,5 @@
 """The IR: what a program does, as frame moves, joint moves, gripper actions, binds, contact primitives,
-checks and control flow (SPEC §5). Built by :mod:`.lower`; read by the targets.
+checks and control flow (docs/ir.md). Built by :mod:`.lower`; read by the targets.
 
 Nodes are frozen dataclasses sharing :class:`Node` (the source keyword ``instr`` and the ``span`` of the
 instruction that made them). Geometry is in millimetres; vectors of a contact primitive are in the tool
@@ -158,7 +158,7 @@ def arith(op: str, a, b):
 
 @dataclass(frozen=True, eq=False)
 class Solved:
-    """The solver's account of a motion of the mover (SPEC §6.2)."""
+    """The solver's account of a motion of the mover (docs/ir.md)."""
 
     transform_world: Pose | None  # None: known only at run time
     method: str

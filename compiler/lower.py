@@ -1,4 +1,4 @@
-"""The lower pass: ``lower(typed_program, diags) -> ir.Program`` (SPEC §5, thesis §3.2, §4.2–4.4).
+"""The lower pass: ``lower(typed_program, diags) -> ir.Program`` (docs/ir.md, thesis §3.2, §4.2–4.4).
 
 After this pass every instruction is a sequence of IR nodes; every motion carries the solver's account
 (method, residuals, degrees of freedom, the rigid motion of the mover in world coordinates) and the

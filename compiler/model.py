@@ -1,4 +1,4 @@
-"""The static model the lowering pass tracks through a program (thesis §2.1, §4.2.1; SPEC §5).
+"""The static model the lowering pass tracks through a program (thesis §2.1, §4.2.1; docs/ir.md).
 
 Where every solid is (``None``: not known before the program runs), the tool's pose, which solids move
 with the tool (the grasped object and what is ASSEMBLER-ed to it, with their poses relative to the tool),

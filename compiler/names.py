@@ -1,4 +1,4 @@
-"""Spelling rules for keywords and identifiers (SPEC §3.1).
+"""Spelling rules for keywords and identifiers (docs/language.md, "Spelling").
 
 * Keywords are case- and accent-insensitive: the lexer reads the source through :func:`fold_accents`,
   which replaces each accented Latin letter by its base letter *without changing the length of the

@@ -1,4 +1,4 @@
-"""The solve pass: a geometric situation -> the rigid motion of its mover (SPEC §4, thesis chapter 3).
+"""The solve pass: a geometric situation -> the rigid motion of its mover (docs/solver.md, thesis chapter 3).
 
 ``solve(relations, method="auto") -> Solution``. Each relation is a :class:`Rel` whose ``a`` is an
 entity of the mover and ``b`` one of the rest of the world, in world coordinates at the start (the
@@ -6,7 +6,7 @@ thesis's "relations réorganisées", §3.5). The motion is ``x ↦ R (x − C) +
 
 Methods (``--solver``):
 
-* ``isolated`` — the rule for one relation (thesis §3.5 with §4.4's rotation centres, SPEC §4): the
+* ``isolated`` — the rule for one relation (thesis §3.5 with §4.4's rotation centres, docs/solver.md): the
   smallest rotation that satisfies the relation's direction part, about the point of the mover's
   feature nearest the point or line the thesis rotates about (clamped to the feature's extent when it
   is real), then the smallest translation. With several relations it solves them one after another
@@ -38,7 +38,7 @@ from .geometry import (Pose, angle_between, axis_angle_to_matrix, clamp_to_segme
                        nearest_point_to_line_in_plane, normalize, perpendicular, plane_plane_line, project_on_line,
                        reject, rotation_between)
 
-TOL = 1e-9  # mm and rad: a relation holds (SPEC §9)
+TOL = 1e-9  # mm and rad: a relation holds (docs/solver.md)
 PARALLEL = 1e-12  # below this sine, two directions are parallel
 METHODS = ("auto", "isolated", "sequential", "exact", "global")
 ROTATION_WEIGHT = 1000.0  # mm per rad: "smallest rotation, then smallest motion"
@@ -105,12 +105,12 @@ class Rel:
 
     @property
     def oriented(self) -> bool:
-        """AXE on AXE keeps the sense of both axes (SPEC §4)."""
+        """AXE on AXE keeps the sense of both axes (docs/solver.md)."""
         return self.a.kind == "axis" and self.b.kind == "axis"
 
     @property
     def faces(self) -> bool:
-        """Two real faces touch from outside: their outward normals become opposite (SPEC §4)."""
+        """Two real faces touch from outside: their outward normals become opposite (docs/solver.md)."""
         return self.a.kind == "plane" and self.b.kind == "plane" and self.a.real and self.b.real
 
 
@@ -191,7 +191,7 @@ def _angle_unoriented(u, v) -> float:
 
 
 def relation_residual(rel: Rel, m: Motion | None = None) -> Residual:
-    """The residual of ``rel`` once the mover has moved by ``m`` (SPEC §4: distances between point and
+    """The residual of ``rel`` once the mover has moved by ``m`` (docs/solver.md: distances between point and
     carrier, angles between directions; unoriented except AXE–AXE and real faces)."""
     a = rel.a.moved(m) if m is not None else rel.a
     b = rel.b
@@ -227,7 +227,7 @@ def relation_residual(rel: Rel, m: Motion | None = None) -> Residual:
     return Residual(rel.text, dist, ang)
 
 
-# == one relation (isolated, SPEC §4) ==============================================================
+# == one relation (isolated, docs/solver.md) ===========================================================
 
 @dataclass
 class Single:
@@ -256,7 +256,7 @@ def _line_centre(a: Geo, x: np.ndarray) -> np.ndarray:
 
 
 def solve_one(rel: Rel) -> Single:
-    """SPEC §4, one relation. The symmetric relations (line–point, plane–point, plane–line) are solved
+    """One relation (docs/solver.md). The symmetric relations (line–point, plane–point, plane–line) are solved
     as if the fixed entity moved, and that motion is inverted (thesis §3.5)."""
     kind = rel.type
     if kind in ("line-point", "plane-point", "plane-line"):
@@ -957,7 +957,7 @@ def relations_of(situation, world, mover: frozenset, poses: dict, diags) -> list
 
 
 def solution_json(sol: Solution, rels: list[Rel], mover: list[str]) -> dict:
-    """The JSON form of a solution (`lmobj solve --json`, SPEC §7); keys are stable."""
+    """The JSON form of a solution (`lmobj solve --json`, docs/solver.md); keys are stable."""
     m = sol.motion
     axis, angle = m.axis_angle()
     return {

@@ -1,4 +1,4 @@
-"""The world model, built from a ``.lmw`` file (SPEC §3.4): ``build_world(world_file, diags) -> World``.
+"""The world model, built from a ``.lmw`` file (docs/world.md): ``build_world(world_file, diags) -> World``.
 
 After this pass every entity has numeric geometry in its owner's frame (a solid's frame, or the world
 frame for entities declared at top level), unit normals and directions, face polygons counter-clockwise
@@ -13,7 +13,7 @@ features (``docs/world.md`` lists them):
 * ``POLYEDRE``: ``sommet-I``, ``face-J`` (in the order given), ``arete-I-K`` (I < K).
 
 Names: each entity has a path ``(solid, [component,] local)``. ``a.b`` names an entity whose local name is
-``b`` with ``a`` among its owners; a short name must be unique in the world (SPEC §3.4).
+``b`` with ``a`` among its owners; a short name must be unique in the world (docs/world.md, "Names").
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ TOL_MM = 1e-6
 # Phases of the work that waits for every name: edges need their vertices, faces their edges,
 # aliases the finished geometry of what they name.
 _EDGE_ENDS, _FACES_FROM_EDGES, _ALIASES = 0, 1, 2
-DEFAULT_UNCERTAINTY = (1.0, 1.0)  # mm, degrees (SPEC §3.4)
+DEFAULT_UNCERTAINTY = (1.0, 1.0)  # mm, degrees (docs/world.md, INCERTITUDE)
 DEFAULT_MAX_ITERATIONS = 100  # a TANTQUE stops the program after this many iterations
 MAX_MAX_ITERATIONS = 1_000_000
 DEFAULT_COLLISION = 30.0  # N: twice the contact threshold of the contact functions (15 N, thesis §4.3.1)
@@ -76,9 +76,9 @@ FEATURES = REAL | VIRTUAL
 POINT_LIKE = frozenset({Kind.SOMMET, Kind.POINT})
 LINE_LIKE = frozenset({Kind.ARETE, Kind.DROITE, Kind.AXE})
 PLANE_LIKE = frozenset({Kind.FACE, Kind.PLAN})
-#: what a relation may relate (frames only with frames, SPEC §3.3)
+#: what a relation may relate (frames only with frames, docs/language.md)
 RELATABLE = FEATURES | {Kind.REPERE}
-#: what may stand for a vector (its direction), SPEC §3.3 <vecteur>
+#: what may stand for a vector (its direction), docs/language.md's <vecteur>
 VECTOR_LIKE = frozenset({Kind.VECTEUR}) | LINE_LIKE
 
 
@@ -180,7 +180,7 @@ class Robot:
 
 
 class Namespace:
-    """Name resolution over a set of entities (SPEC §3.4)."""
+    """Name resolution over a set of entities (docs/world.md, "Names")."""
 
     def __init__(self, entities: Iterable[Entity]):
         self.entities = list(entities)

@@ -1,4 +1,4 @@
-"""Model files of SAUVEGARDE-BASE / RESTAURATION-BASE at run time (SPEC §6.4): JSON, format
+"""Model files of SAUVEGARDE-BASE / RESTAURATION-BASE at run time (docs/runtime.md, thesis §2.3.4): JSON, format
 ``lmobj-model/1``, ``{"solids": {name: {"position", "quaternion"} | null}, "held": name | null,
 "groups": [[names]], "history": [entries]}``, written atomically."""
 

@@ -5,10 +5,10 @@ imported only when used (the LM target must not import the simulation stack).
 
 | name | module | output |
 |---|---|---|
-| lm | ``lmobj.targets.lm`` | the LM program (SPEC §6.1, docs/lm.md) |
-| ir | ``lmobj.targets.ir`` | the IR as JSON, format ``lmobj-ir/1`` (SPEC §6.2, docs/ir.md) |
+| lm | ``lmobj.targets.lm`` | the LM program (docs/lm.md) |
+| ir | ``lmobj.targets.ir`` | the IR as JSON, format ``lmobj-ir/1`` (docs/ir.md) |
 | ir-text | ``lmobj.targets.ir_text`` | the IR's stable text form |
-| history | ``lmobj.targets.history`` | the nominal model-update history (§4.2.1, SPEC §6.4) |
+| history | ``lmobj.targets.history`` | the nominal model-update history (thesis §4.2.1, docs/ir.md) |
 """
 
 from __future__ import annotations

@@ -126,7 +126,7 @@ def test_verify_has_no_mover_rule():
 def test_saisir_object_inference():
     two = "((axe-pince SUR bloc.corps.arete-xp-yp) (face-pince SUR cube2.corps.face-zp))"
     assert codes(f"(SAISIR {two})") == ["E303"]
-    # Two candidate solids: the name is required, and it picks one of them (SPEC §3.5).
+    # Two candidate solids: the name is required, and it picks one of them (thesis §3.5).
     assert codes(f"(SAISIR {two} bloc)") == []
     # A situation that relates the tool to two solids inconsistently is an error too.
     assert codes("(SAISIR ((r-robot SUR r-prise) (axe-pince SUR cube2.corps.axe-z)) bloc)") == ["E801"]

@@ -238,7 +238,7 @@ def test_check_does_not_import_the_simulation_stack():
 
 @pytest.mark.parametrize("args", [["--check", "-q"], ["--target", "lm", "-q", "-o", "{out}"]])
 def test_importtime_of_the_check_and_lm_paths(args, tmp_path):
-    """Checking and compiling to LM import neither the simulator nor the recorder (SPEC §1)."""
+    """Checking and compiling to LM import neither the simulator nor the recorder (docs/architecture.md)."""
     argv = [a.format(out=tmp_path / "out.lm") for a in args] + [str(ANNEXE)]
     r = subprocess.run([sys.executable, "-X", "importtime", "-c",
                         f"from lmobj.compiler.cli import lmobjc_main; raise SystemExit(lmobjc_main({argv!r}))"],

@@ -105,3 +105,25 @@ def test_lm_doc_lists_every_form_the_target_emits():
     assert not missing, f"docs/lm.md does not describe {missing}"
     for generated in ("drteplIJ", "contactK"):
         assert generated in doc
+
+
+def test_the_project_stands_alone():
+    """Docs, help texts and comments cite the project's own docs or the thesis's sections, never a text the
+    repository does not hold (the specification the project was written from, a shared folder)."""
+    import subprocess
+
+    outside = re.compile("SP" + r"EC\b|\bsha" + "red/|se" + "ed/0")  # spelled apart: this file is checked too
+    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                           capture_output=True, text=True, check=True).stdout.split()
+    found = []
+    for name in files:
+        path = ROOT / name
+        if path.suffix not in (".py", ".md", ".toml", ".lark", ".lmo", ".lmw", "") or not path.is_file():
+            continue
+        for i, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if outside.search(line):
+                found.append(f"{name}:{i}: {line.strip()}")
+    assert found == []
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert all(part in readme for part in ("Patricia Dubois", "LM-OBJ : un langage de programmation des robots "
+                                           "de niveau objet", "Conservatoire National des Arts et Métiers", "1989"))

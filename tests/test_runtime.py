@@ -1,4 +1,4 @@
-"""End-to-end runs in PyBullet (SPEC §6.3): the examples reach their goals, without and with pose
+"""End-to-end runs in PyBullet (docs/runtime.md): the examples reach their goals, without and with pose
 uncertainty; failures stop at the right line with the report written; the sensor is real."""
 
 from __future__ import annotations

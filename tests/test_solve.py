@@ -1,4 +1,4 @@
-"""The solver, case by case: every relation type of SPEC §4 and the thesis's sub-cases (§3.5.2), with the
+"""The solver, case by case: every relation type of docs/solver.md and the thesis's sub-cases (§3.5.2), with the
 expected numbers worked out by hand."""
 
 from __future__ import annotations
@@ -147,7 +147,7 @@ def test_plane_line_is_the_inverse_of_line_plane():
     np.testing.assert_allclose(m.R @ [0, 0, 1], [-s30, 0, c30], atol=1e-12)
 
 
-# -- plane-plane: parallel, secant, orientation (§3.5.2, SPEC §4) -------------------------------------
+# -- plane-plane: parallel, secant, orientation (thesis §3.5.2, docs/solver.md) -------------------------------------
 
 def test_faces_parallel_and_opposite():
     check(Rel(plane([0, 0, 5], [0, 0, -1], real=True), fixed(plane([0, 0, 0], [0, 0, 1], real=True))),

@@ -1,4 +1,4 @@
-"""`lmobj solve`: its JSON (SPEC §7 and issue keys), its choices of mover, its errors."""
+"""`lmobj solve`: its JSON (docs/solver.md's keys), its choices of mover, its errors."""
 
 from __future__ import annotations
 

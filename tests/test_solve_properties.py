@@ -1,6 +1,6 @@
 """Property tests of the solver on random worlds (hypothesis drives seeded numpy generators).
 
-- single relations match the SPEC §4 rule, computed here independently (other formulas: quaternions
+- single relations match docs/solver.md's rule for one relation, computed here independently (other formulas: quaternions
   from two vectors, least-squares intersections);
 - random situations of 1–4 relations, consistent by construction around a random ground truth, are
   solved with every residual ≤ 1e-9; solving again from the result is the identity; results are
@@ -58,7 +58,7 @@ def random_geo(rng, shape: str, side: str, real: bool) -> Geo:
     return Geo("f", "plane", real, side, p, n, polygon=poly)
 
 
-# -- the SPEC §4 rule, written again -------------------------------------------------------------------
+# -- the rule for one relation (docs/solver.md), written again -------------------------------------------------------------
 
 def quat_rotation(a, b) -> np.ndarray:
     """The smallest rotation from unit a to unit b, from the quaternion (1 + a·b, a × b)."""
@@ -70,7 +70,7 @@ def quat_rotation(a, b) -> np.ndarray:
 
 
 def spec_rule(a: Geo, b: Geo, oriented: bool, faces: bool):
-    """(R, C, t) of SPEC §4 for `a` on the mover and `b` fixed; None when the case is degenerate."""
+    """(R, C, t) of docs/solver.md's rule for `a` on the mover and `b` fixed; None when the case is degenerate."""
     kind = f"{a.shape}-{b.shape}"
     mirror = {"line-point", "plane-point", "plane-line"}
     if kind in mirror:
