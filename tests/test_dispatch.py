@@ -1,0 +1,96 @@
+"""Every IR node type has a handler in every consumer: the executor (its table and its control flow), the
+LM writer (its table), the text printer, and the JSON writer and reader (a round trip keeps the node's
+type). A node added to compiler/ir.py fails here until each consumer handles it and it has a sample."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import io
+
+import numpy as np
+import pytest
+
+from lmobj.compiler import ir
+from lmobj.compiler.geometry import Pose
+
+#: every concrete node type of the IR (the classes of compiler/ir.py deriving from Node, but Motion)
+NODE_TYPES = {c for _, c in inspect.getmembers(ir, inspect.isclass)
+              if issubclass(c, ir.Node) and c not in (ir.Node, ir.Motion) and c.__module__ == ir.__name__}
+CONTROL_FLOW = {ir.While, ir.Cond}  # the executor runs these itself (Executor.node), before its table
+
+_point = ir.EntityRef("bloc.face-F1", "bloc", "plane", True, np.zeros(3), np.array([0.0, 0.0, -1.0]))
+_plane = ir.EntityRef("table.dessus", "table", "plane", True, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+_rel = ir.RelRef("(face-F1 SUR dessus)", _point, _plane)
+_motion = dict(mover=("robot",), solved=ir.Solved(None, "runtime"))  # the reader makes a Solved of a missing one
+SAMPLES = {
+    ir.MoveFrame: ir.MoveFrame(instr="REALISER-S", target=Pose.identity(), **_motion),
+    ir.MoveJoints: ir.MoveJoints(instr="REALISER-S", values=(0.0,) * 6, **_motion),
+    ir.Gripper: ir.Gripper(instr="SAISIR", action="FERMER"),
+    ir.Bind: ir.Bind(instr="SAISIR", obj="bloc", to="robot"),
+    ir.Unbind: ir.Unbind(instr="LACHER", obj="bloc", from_="robot"),
+    ir.Contact: ir.Contact(instr="REALISER-C", threshold=-15.0, dis_max=10.0, **_motion),
+    ir.Effort: ir.Effort(instr="REALISER-C", conditions=((2, ir.ENum(20.0)),), dis_max=5.0),
+    ir.BreakContact: ir.BreakContact(instr="SUPPRIMER-C", distance=5.0, **_motion),
+    ir.Correct: ir.Correct(instr="CORRIGER", direction=ir.EVec(ir.ENum(0.0), ir.ENum(1.0), ir.ENum(0.0)),
+                           amplitude=ir.ENum(1.0), relations=(_rel,), corrects=("table",), **_motion),
+    ir.RuntimeSolve: ir.RuntimeSolve(instr="REALISER-S", relations=(_rel,), **_motion),
+    ir.Save: ir.Save(instr="SAUVEGARDE-BASE", path="m.json"),
+    ir.Restore: ir.Restore(instr="RESTAURATION-BASE", path="m.json"),
+    ir.WriteHistory: ir.WriteHistory(instr="ECRIRE-HISTORIQUE", entries=("(LIER bloc robot)",)),
+    ir.Assign: ir.Assign(instr="AFFECTER", var="i", value=ir.ENum(1.0)),
+    ir.Verify: ir.Verify(instr="VRF-SITUATION", test=ir.EVerify((_rel,), 0.1, 0.01)),
+    ir.While: ir.While(instr="TANTQUE", condition=ir.ECmp("<", ir.EVar("i"), ir.ENum(3.0)),
+                       body=(ir.Assign(instr="AFFECTER", var="i", value=ir.ENum(3.0)),)),
+    ir.Cond: ir.Cond(instr="COND", clauses=((ir.ETrue(), (ir.Gripper(instr="LACHER", action="OUVRIR"),)),)),
+}
+
+
+def program(*body) -> ir.Program:
+    solids = (("robot", Pose.identity(), False), ("bloc", Pose.from_translation([0, 0, 10]), False),
+              ("table", Pose.identity(), True))
+    return ir.Program(name="p", world=None, body=tuple(body), solids=solids, frames=(), final_model=None,
+                      history=(), tool="robot", tool_frame="r-robot", uncertainty=(0.0, 0.0),
+                      variables=(("i", "number"),))
+
+
+def test_the_node_types_are_found_and_each_has_a_sample():
+    assert {ir.MoveFrame, ir.Contact, ir.While, ir.Cond} <= NODE_TYPES
+    assert set(SAMPLES) == NODE_TYPES
+    ir.verify(program(*SAMPLES.values()))
+
+
+def test_the_executor_handles_every_node():
+    from lmobj.runtime.executor import _HANDLERS, Executor
+
+    assert set(_HANDLERS) | CONTROL_FLOW == NODE_TYPES and not set(_HANDLERS) & CONTROL_FLOW
+    assert all(h is getattr(Executor, h.__name__) for h in _HANDLERS.values())
+    control = inspect.getsource(Executor.node)
+    assert all(f"isinstance(n, ir.{c.__name__})" in control for c in CONTROL_FLOW)
+
+
+def test_the_lm_writer_handles_every_node():
+    from lmobj.targets import lm
+
+    assert set(lm._HANDLERS) == NODE_TYPES
+    for t, sample in SAMPLES.items():
+        diagnostics = lm.emit(program(sample), io.StringIO())
+        # what LM cannot say is refused with a diagnostic (E901/E906), never a crash
+        assert all(d.code in ("E901", "E906") for d in diagnostics), (t.__name__, diagnostics)
+
+
+@pytest.mark.parametrize("t", sorted(NODE_TYPES, key=lambda c: c.__name__), ids=lambda c: c.__name__)
+def test_the_text_printer_and_the_json_writer_and_reader_handle_every_node(t):
+    from lmobj.targets.ir import load, to_json
+
+    p = program(SAMPLES[t])
+    text = ir.format_ir(p)
+    assert f"\n{t.__name__.lower()} " in text or f"\n{t.__name__.lower()}\n" in text, text
+    import json
+
+    back = load(json.dumps(to_json(p)), "p.json")
+    assert [type(n) for n in back.body] == [t]
+    assert ir.format_ir(back) == text
+    for f in dataclasses.fields(t):  # every field of the node made it through
+        if f.name != "span":
+            assert repr(getattr(back.body[0], f.name)) == repr(getattr(SAMPLES[t], f.name)), f.name
