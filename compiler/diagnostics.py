@@ -210,8 +210,22 @@ class LanguageError(Exception):
         self.diagnostic = diagnostic
 
 
-class InternalError(Exception):
-    """A compiler bug: an invariant that a previous pass should have guaranteed does not hold."""
+def internal_error(exc: BaseException, where: str) -> Diagnostic:
+    """The E999 diagnostic of a bug (any exception a pass or a command did not expect): what it was doing,
+    where it was raised, and a request for a report. ``LMOBJ_DEBUG`` set: the traceback goes to standard
+    error too. A bug never reaches the user as a traceback."""
+    import os
+    import sys
+    import traceback
+    from pathlib import Path
+
+    frame = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+    if os.environ.get("LMOBJ_DEBUG"):
+        traceback.print_exception(exc, file=sys.stderr)
+    return Diagnostic(Severity.ERROR, "E999", f"internal compiler error while {where}: {type(exc).__name__}: {exc}",
+                      None, notes=(f"raised at {Path(frame.filename).name}:{frame.lineno}",) if frame else (),
+                      help="this is a bug in lmobj, not in your program: please report it with the input files "
+                           "(set LMOBJ_DEBUG=1 to see the traceback)")
 
 
 # -- rendering ------------------------------------------------------------------------------------

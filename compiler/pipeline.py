@@ -23,15 +23,13 @@ A bug in a pass never escapes as a traceback: it becomes an ``E999`` diagnostic 
 
 from __future__ import annotations
 
-import os
 import sys
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import ast
 from .check import TypedProgram, check
-from .diagnostics import Diagnostic, Diagnostics, Severity
+from .diagnostics import Diagnostic, Diagnostics, Severity, internal_error
 from .files import is_stdio
 from .parse import parse_program, parse_world
 from .source import SourceFile, Span
@@ -84,15 +82,7 @@ def read_source(path: Path, diags: Diagnostics, span: Span | None = None, *, wha
 
 
 def _internal(result: Result, diags: Diagnostics, exc: BaseException, where: str) -> Result:
-    frame = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-    loc = f" at {Path(frame.filename).name}:{frame.lineno}" if frame else ""
-    diags.items.append(Diagnostic(Severity.ERROR, "E999", f"internal compiler error while {where}: "
-                                  f"{type(exc).__name__}: {exc}", None,
-                                  notes=(f"raised{loc}",),
-                                  help="this is a bug in lmobj, not in your program: please report it with the "
-                                       "input files (set LMOBJ_DEBUG=1 to see the traceback)"))
-    if os.environ.get("LMOBJ_DEBUG"):
-        traceback.print_exception(exc)
+    diags.items.append(internal_error(exc, where))
     result.internal_error = True
     result.diagnostics = diags.sorted()
     return result

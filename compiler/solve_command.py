@@ -7,15 +7,13 @@ tool where the robot's start configuration puts it (forward kinematics, :mod:`.k
 
 from __future__ import annotations
 
-import os
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import ast
-from .diagnostics import Diagnostic, Diagnostics, Label, Severity
+from .diagnostics import Diagnostic, Diagnostics, Label, Severity, internal_error
 from .parse import parse_situation
 from .pipeline import load_world
 from .solve import Solution, relations_of, solution_json, solve
@@ -38,12 +36,7 @@ def solve_situation(world_path: Path, text: str, *, mover: str | None = None, me
     try:
         _solve(world_path, text, mover, method, diags, out)
     except Exception as e:  # noqa: BLE001 - a bug: E999, never a traceback
-        frame = traceback.extract_tb(e.__traceback__)[-1] if e.__traceback__ else None
-        diags.items.append(Diagnostic(Severity.ERROR, "E999", f"internal error while solving: {type(e).__name__}: {e}",
-                                      None, notes=(f"raised at {Path(frame.filename).name}:{frame.lineno}",) if frame
-                                      else (), help="this is a bug in lmobj: please report it"))
-        if os.environ.get("LMOBJ_DEBUG"):
-            traceback.print_exception(e)
+        diags.items.append(internal_error(e, "solving"))
         out.internal_error = True
     out.diagnostics = diags.sorted()
     out.ok = out.ok and not diags.has_errors

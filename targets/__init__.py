@@ -17,7 +17,6 @@ import importlib
 
 TARGETS = {"lm": "lmobj.targets.lm", "ir": "lmobj.targets.ir", "ir-text": "lmobj.targets.ir_text",
            "history": "lmobj.targets.history"}
-EXTENSIONS = {"lm": ".lm", "ir": ".json", "ir-text": ".ir", "history": ".hist"}
 
 
 def target(name: str):
