@@ -18,15 +18,16 @@ from conftest import ROOT
 COMMANDS = {"lmobj.compiler.cli", "lmobj.compiler.solve_command", "lmobj.runtime.cli", "lmobj.runtime.__main__"}
 
 #: what the runtime may import from the compiler: the IR, the world model, the situations (solve), the
-#: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, spans,
+#: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, convex pieces, spans,
 #: diagnostics, names, files, what the commands share). Never a pass (parse, check, lower, the static
 #: checks, the contact parameters): the IR carries what they decided.
 RUNTIME_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
     "ir", "world", "solve", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
-    "diagnostics", "names", "files", "command")}
-#: ... and these, only from these runtime modules: reading a ``.lmo`` compiles it; ``python -m lmobj.runtime``
+    "diagnostics", "names", "files", "command", "convex")}
+#: ... and these, only from these runtime modules: reading a ``.lmo`` compiles it (the command too, for its
+#: inputs); ``python -m lmobj.runtime``
 #: is the ``lmobj`` command
-RUNTIME_EXCEPTIONS = {"lmobj.runtime.load": {"lmobj.compiler.pipeline"},
+RUNTIME_EXCEPTIONS = {"lmobj.runtime.load": {"lmobj.compiler.pipeline"}, "lmobj.runtime.cli": {"lmobj.compiler.pipeline"},
                       "lmobj.runtime.__main__": {"lmobj.compiler.cli", "lmobj.compiler.command"}}
 
 #: what a target may import from the compiler: the IR it writes or reads, and what that IR is made of
