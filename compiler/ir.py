@@ -1,5 +1,5 @@
 """The IR: what a program does, as frame moves, joint moves, gripper actions, binds, contact primitives,
-checks and control flow (SPEC §5). Built by :mod:`.lower`; read by the targets.
+checks and control flow (docs/ir.md). Built by :mod:`.lower`; read by the targets.
 
 Nodes are frozen dataclasses sharing :class:`Node` (the source keyword ``instr`` and the ``span`` of the
 instruction that made them). Geometry is in millimetres; vectors of a contact primitive are in the tool
@@ -158,7 +158,7 @@ def arith(op: str, a, b):
 
 @dataclass(frozen=True, eq=False)
 class Solved:
-    """The solver's account of a motion of the mover (SPEC §6.2)."""
+    """The solver's account of a motion of the mover (docs/ir.md)."""
 
     transform_world: Pose | None  # None: known only at run time
     method: str
@@ -459,6 +459,52 @@ def verify(program: Program) -> None:
             obj = n.obj
             if obj not in names:
                 raise IRError(f"{where}: unknown solid {obj}")
+
+
+# -- what a program names ---------------------------------------------------------------------------
+
+def feature_names(program: Program) -> set[str]:
+    """Names of the features the program's relations name (as written in the IR's relation texts)."""
+    import re
+
+    texts = set()
+    for n in walk(program.body):
+        if isinstance(n, Motion) and n.solved is not None:
+            texts.update(r[0] for r in n.solved.residuals)
+        for attr in ("guards", "maintained"):
+            texts.update(g.text for g in getattr(n, attr, ()) or ())
+        for attr in ("relations",):
+            texts.update(r.text for r in getattr(n, attr, ()) or ())
+        for e in _exprs(n):
+            if isinstance(e, EVerify):
+                texts.update(r.text for r in e.relations)
+    names = set()
+    for t in texts:
+        m = re.match(r"\(\s*(\S+)\s+SUR\s+(\S+?)\s*\)\s*$", t, re.I)
+        if m:
+            names.update(m.groups())
+    return names
+
+
+def _exprs(n):
+    for attr in ("condition", "test"):
+        e = getattr(n, attr, None)
+        if e is not None:
+            yield from _walk_expr(e)
+    if isinstance(n, Cond):
+        for test, _ in n.clauses:
+            if test is not None:
+                yield from _walk_expr(test)
+
+
+def _walk_expr(e):
+    yield e
+    for attr in ("left", "right", "operand", "x", "y", "z"):
+        c = getattr(e, attr, None)
+        if c is not None:
+            yield from _walk_expr(c)
+    for c in getattr(e, "operands", ()) or ():
+        yield from _walk_expr(c)
 
 
 # -- the stable text form --------------------------------------------------------------------------

@@ -63,7 +63,7 @@ class Executor:
         ctl.listeners.append(lambda tool: self.model.place_tool(tool))
         self.vars: dict[str, object] = {}
         self.guard_active = False  # (GARDE-ACTIVE)
-        from .record import feature_names
+        from lmobj.compiler.ir import feature_names
 
         ctl.start(feature_names(program) if recorder is not None else ())
 

@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from lmobj.compiler import ir
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 CONTACT_KINDS = ("Contact", "Effort", "contact", "effort")  # IR nodes, LM contact functions
@@ -372,47 +371,3 @@ class Recorder:
                                                    level=rr.TextLogLevel.ERROR))
         rec.flush()
         rec.disconnect()
-
-
-def feature_names(program: ir.Program) -> set[str]:
-    """Names of the features the program's relations name (as written in the IR's relation texts)."""
-    import re
-
-    texts = set()
-    for n in ir.walk(program.body):
-        if isinstance(n, ir.Motion) and n.solved is not None:
-            texts.update(r[0] for r in n.solved.residuals)
-        for attr in ("guards", "maintained"):
-            texts.update(g.text for g in getattr(n, attr, ()) or ())
-        for attr in ("relations",):
-            texts.update(r.text for r in getattr(n, attr, ()) or ())
-        for e in _exprs(n):
-            if isinstance(e, ir.EVerify):
-                texts.update(r.text for r in e.relations)
-    names = set()
-    for t in texts:
-        m = re.match(r"\(\s*(\S+)\s+SUR\s+(\S+?)\s*\)\s*$", t, re.I)
-        if m:
-            names.update(m.groups())
-    return names
-
-
-def _exprs(n):
-    for attr in ("condition", "test"):
-        e = getattr(n, attr, None)
-        if e is not None:
-            yield from _walk_expr(e)
-    if isinstance(n, ir.Cond):
-        for test, _ in n.clauses:
-            if test is not None:
-                yield from _walk_expr(test)
-
-
-def _walk_expr(e):
-    yield e
-    for attr in ("left", "right", "operand", "x", "y", "z"):
-        c = getattr(e, attr, None)
-        if c is not None:
-            yield from _walk_expr(c)
-    for c in getattr(e, "operands", ()) or ():
-        yield from _walk_expr(c)

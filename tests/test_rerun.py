@@ -192,7 +192,7 @@ def test_default_blueprint_frames_the_work_area_with_the_time_panel_open_on_sim_
     from lmobj.runtime.view import viewpoint, work_area
 
     r = compile_program(EX / "goujon" / "goujon.lmo", target=None)
-    from lmobj.runtime.record import feature_names
+    from lmobj.compiler.ir import feature_names
 
     features = feature_names(r.ir)
     bp = blueprint(rrb, viewpoint(r.world, features))

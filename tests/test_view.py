@@ -11,7 +11,7 @@ import pytest
 
 from conftest import EXAMPLES
 from lmobj.compiler.pipeline import compile_program
-from lmobj.runtime.record import feature_names
+from lmobj.compiler.ir import feature_names
 from lmobj.runtime.view import (bullet_camera, camera_for, features_named_in, hold_window, setup_gui, viewpoint,
                                 work_area)
 
