@@ -18,12 +18,13 @@ from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.diagnostics import Diagnostics
 from lmobj.compiler.names import suggest
 
+from . import lm_syntax as S
+
 
 def _did_you_mean(word: str, candidates) -> str | None:
     found = suggest(word, candidates)
     return None if not found else "did you mean " + " or ".join(f"`{c}`" for c in found) + "?"
 
-from . import lm_syntax as S
 
 
 @dataclass(frozen=True)

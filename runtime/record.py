@@ -158,7 +158,7 @@ class Recorder:
         rec.send_blueprint(blueprint(self.rrb, viewpoint(self.world, features)), make_active=True, make_default=True)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         movable = set()
-        for name, body in ex.sim.bodies.items():
+        for name in ex.sim.bodies:
             solid = ex.world.solid(name)
             self._geometry(f"world/solids/{_part(name)}", solid, SOLID[solid.is_fixed])
             if solid.is_fixed:

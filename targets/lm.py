@@ -488,7 +488,7 @@ class _Writer:
 
     # -- the whole program -----------------------------------------------------------------------
     def write(self, world: str | None) -> str:
-        for name, pose, _ in self.program.solids:
+        for name, _pose, _ in self.program.solids:
             if name != self.program.tool:
                 self.solid(name)
         self.nodes(self.program.body)

@@ -334,7 +334,8 @@ def test_program_from_standard_input():
     r = run("-", "--world", str(WORLD), input=text)
     assert r.returncode == 0, r.stderr
     assert r.stdout.rstrip().endswith("FIN .")
-    body = lambda lm: [line for line in lm.splitlines() if "PROGRAMME" not in line and "written by" not in line]
+    def body(lm):
+        return [line for line in lm.splitlines() if "PROGRAMME" not in line and "written by" not in line]
     assert body(r.stdout) == body(run(str(ANNEXE)).stdout)
     r = run("--check", "-", input=text, cwd=ANNEXE.parent)  # (INIT-GEO "annexe-a.lmw") from the current folder
     assert r.returncode == 0, r.stderr

@@ -83,7 +83,6 @@ def test_malformed_lm_is_located(text, expected):
 
 
 def test_unknown_names_and_objects_get_suggestions():
-    from lmobj.runtime.load import load as _  # noqa: F401  (the loader is what users run)
     from lmobj.compiler.pipeline import check_world
 
     world = check_world(WORLD).world

@@ -64,7 +64,7 @@ def test_steps_are_distinct_source_instructions():
 
     from lmobj.runtime.summary import source_steps
 
-    records = [SimpleNamespace(line=l, column=c) for l, c in [(5, 1), (6, 1), (6, 1), (6, 1), (7, 1), (6, 1)]]
+    records = [SimpleNamespace(line=n, column=c) for n, c in [(5, 1), (6, 1), (6, 1), (6, 1), (7, 1), (6, 1)]]
     assert source_steps(SimpleNamespace(instructions=records)) == (3, 6)
 
 
