@@ -106,14 +106,16 @@ def test_mutations_of_examples(path):
     check()
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
-def test_truncations_of_examples(path):
+def _truncations(path, every: int):
+    """Cut the example at offsets: every ``every``-th one, and every one within two characters of a
+    form's start or end (where a cut changes the meaning); ``every`` 1: all of them."""
     text = path.read_text(encoding="utf-8")
     world = path.suffix == ".lmw"
     full = run(text, path, world)
     forms = full.program.instructions if not world else ()
     inside = {i for f in forms for i in range(f.span.start + 1, f.span.end)}
-    for end in range(len(text)):
+    near = {k for f in forms for b in (f.span.start, f.span.end) for k in range(b - 2, b + 3)}
+    for end in sorted({k for k in near if 0 <= k < len(text)} | set(range(0, len(text), every))):
         result = run(text[:end], path, world)
         assert_well_behaved(result)
         if not world:
@@ -122,6 +124,17 @@ def test_truncations_of_examples(path):
             if result.ok:
                 n = len(result.program.instructions)
                 assert result.program.instructions == full.program.instructions[:n]
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_truncations_of_examples(path):
+    _truncations(path, every=23)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_every_truncation_of_examples(path):
+    _truncations(path, every=1)
 
 
 def test_parentheses_around_an_atom_leave_no_depth():
