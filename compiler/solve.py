@@ -14,34 +14,38 @@ Methods (``--solver``):
 * ``sequential`` — thesis §3.6: relation by relation, the later translations projected in the
   directions the earlier relations allow, the rotations checked against what they allow, with the
   combination tables of §3.6.3. It fails where the thesis's method fails (Figure 3.4).
-* ``exact`` — what the thesis asked of LM-GEO (§3.4): the pose that satisfies every relation, when the
-  situation fixes it (Newton's method from the start); fails on under-constrained situations.
-* ``global`` — any situation that has a solution: among its solutions, the one nearest the start
-  (smallest rotation, then smallest motion of the mover's features), by a weighted minimum-norm
-  Gauss–Newton iteration from the start and from the other methods' results.
-* ``auto`` (default) — ``isolated`` for one relation; otherwise ``exact`` when the situation fixes the
-  pose, else the nearer of ``sequential`` and ``global``.
+* ``global`` — any situation that has a solution: among its solutions, the nearest one — the smallest
+  rotation, then the smallest motion of the mover's features (thesis §3.5.1, rules 2 and 1; a pure
+  translation whenever one exists) — as one constrained problem (:mod:`.nearest`).
+* ``exact`` — what the thesis asked of LM-GEO (§3.4): the same, when the situation fixes the pose; fails
+  on under-constrained situations.
+* ``auto`` (default) — ``isolated`` for one relation; otherwise ``global``, reported as ``exact`` when
+  the situation fixes the pose (the thesis's §3.7 strategy, with the nearest solution behind it).
 
 Every solution reports its method, each relation's residual (mm and rad), the degrees of freedom left
-(6 − rank of the constraint Jacobian) and warnings. No NaN leaves this module: degenerate inputs
-(parallel, antiparallel, coincident) take documented deterministic branches.
+(6 − rank of the relations' Jacobian) and warnings. A relation holds within ``ACCEPT_MM`` and
+``ACCEPT_RAD`` (coordinates as people write them, docs/solver.md "Tolerances"); the solver's own steps
+reach ``TOL``. No NaN leaves this module: degenerate inputs (parallel, antiparallel, coincident) take
+documented deterministic branches.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .geometry import (Pose, angle_between, axis_angle_to_matrix, clamp_to_segment, common_perpendicular_feet,
+from .geometry import (Pose, clamp_to_segment, common_perpendicular_feet,
                        line_plane_intersection, matrix_to_quaternion, nearest_point_of_disk_to_line,
                        nearest_point_to_line_in_plane, normalize, perpendicular, plane_plane_line, project_on_line,
                        reject, rotation_between)
 
-TOL = 1e-9  # mm and rad: a relation holds (SPEC §9)
+TOL = 1e-9  # mm and rad: what the solver's own steps reach (a relation then holds exactly)
+ACCEPT_MM = 1e-2  # mm: a relation holds when its point is this near its carrier...
+ACCEPT_RAD = 1e-4  # rad: ...and its directions this near (docs/solver.md, "Tolerances")
 PARALLEL = 1e-12  # below this sine, two directions are parallel
 METHODS = ("auto", "isolated", "sequential", "exact", "global")
-ROTATION_WEIGHT = 1000.0  # mm per rad: "smallest rotation, then smallest motion"
 
 
 # == entities and relations ========================================================================
@@ -180,48 +184,78 @@ class Residual:
 
     @property
     def ok(self) -> bool:
+        return self.distance <= ACCEPT_MM and self.angle <= ACCEPT_RAD
+
+    @property
+    def exact(self) -> bool:
         return self.distance <= TOL and self.angle <= TOL
 
     def worst(self, tol: float = TOL) -> bool:
         return self.distance > tol or self.angle > tol
 
 
-def _angle_unoriented(u, v) -> float:
-    return min(angle_between(u, v), angle_between(u, -v))
+def _angle(u, v) -> float:
+    """The angle in [0, π] between two unit 3-vectors, accurate near 0 and π (atan2 of |u × v| and u·v)."""
+    cx, cy, cz = u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), u[0] * v[0] + u[1] * v[1] + u[2] * v[2])
+
+
+def _norm(x, y, z) -> float:
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def _reject_norm(w, d) -> float:
+    """|w − (w·d) d| for unit d."""
+    s = w[0] * d[0] + w[1] * d[1] + w[2] * d[2]
+    return _norm(w[0] - s * d[0], w[1] - s * d[1], w[2] - s * d[2])
 
 
 def relation_residual(rel: Rel, m: Motion | None = None) -> Residual:
     """The residual of ``rel`` once the mover has moved by ``m`` (SPEC §4: distances between point and
     carrier, angles between directions; unoriented except AXE–AXE and real faces)."""
-    a = rel.a.moved(m) if m is not None else rel.a
-    b = rel.b
+    a, b = rel.a, rel.b
+    p = a.point.tolist()
+    d = None if a.direction is None else a.direction.tolist()
+    if m is not None:  # move the mover's point and direction: R (x − C) + C + t, R d
+        R, C, t = m.R.tolist(), m.C.tolist(), m.t.tolist()
+        x0, x1, x2 = p[0] - C[0], p[1] - C[1], p[2] - C[2]
+        p = [R[i][0] * x0 + R[i][1] * x1 + R[i][2] * x2 + C[i] + t[i] for i in range(3)]
+        if d is not None:
+            d = [R[i][0] * d[0] + R[i][1] * d[1] + R[i][2] * d[2] for i in range(3)]
+    q = b.point.tolist()
+    e = None if b.direction is None else b.direction.tolist()
+    w = (p[0] - q[0], p[1] - q[1], p[2] - q[2])  # from the fixed point to the mover's
     kind = rel.type
     dist = ang = 0.0
     if kind == "point-point":
-        dist = float(np.linalg.norm(a.point - b.point))
+        dist = _norm(*w)
     elif kind == "point-line":
-        dist = float(np.linalg.norm(reject(a.point - b.point, b.direction)))
+        dist = _reject_norm(w, e)
     elif kind == "point-plane":
-        dist = abs(float(np.dot(a.point - b.point, b.direction)))
+        dist = abs(w[0] * e[0] + w[1] * e[1] + w[2] * e[2])
     elif kind == "line-point":
-        dist = float(np.linalg.norm(reject(b.point - a.point, a.direction)))
+        dist = _reject_norm(w, d)
     elif kind == "line-line":
-        ang = angle_between(a.direction, b.direction) if rel.oriented else _angle_unoriented(a.direction, b.direction)
-        dist = float(np.linalg.norm(reject(a.point - b.point, b.direction)))
+        ang = _angle(d, e)
+        if not rel.oriented:
+            ang = min(ang, math.pi - ang)
+        dist = _reject_norm(w, e)
     elif kind == "line-plane":
-        ang = abs(np.pi / 2 - angle_between(a.direction, b.direction))
-        dist = abs(float(np.dot(a.point - b.point, b.direction)))
+        ang = abs(math.pi / 2 - _angle(d, e))
+        dist = abs(w[0] * e[0] + w[1] * e[1] + w[2] * e[2])
     elif kind == "plane-point":
-        dist = abs(float(np.dot(b.point - a.point, a.direction)))
+        dist = abs(w[0] * d[0] + w[1] * d[1] + w[2] * d[2])
     elif kind == "plane-line":
-        ang = abs(np.pi / 2 - angle_between(a.direction, b.direction))
-        dist = abs(float(np.dot(b.point - a.point, a.direction)))
+        ang = abs(math.pi / 2 - _angle(d, e))
+        dist = abs(w[0] * d[0] + w[1] * d[1] + w[2] * d[2])
     elif kind == "plane-plane":
-        ang = angle_between(a.direction, -b.direction) if rel.faces else _angle_unoriented(a.direction, b.direction)
-        dist = abs(float(np.dot(a.point - b.point, b.direction)))
+        ang = _angle(d, e)
+        ang = math.pi - ang if rel.faces else min(ang, math.pi - ang)
+        dist = abs(w[0] * e[0] + w[1] * e[1] + w[2] * e[2])
     elif kind == "frame-frame":
-        dist = float(np.linalg.norm(a.point - b.point))
-        ang = Motion(b.rotation.T @ a.rotation, np.zeros(3), np.zeros(3)).angle
+        dist = _norm(*w)
+        Ra = a.rotation if m is None else m.R @ a.rotation
+        ang = Motion(b.rotation.T @ Ra, np.zeros(3), np.zeros(3)).angle
     else:  # pragma: no cover - the checker refuses other combinations
         raise ValueError(f"relation {kind}")
     return Residual(rel.text, dist, ang)
@@ -350,12 +384,13 @@ class Solution:
         return self.failure is None and all(r.ok for r in self.residuals)
 
 
-def _finish(rels: list[Rel], m: Motion, method: str, warnings: list[str], failure: str | None = None) -> Solution:
+def _finish(rels: list[Rel], m: Motion, method: str, warnings: list[str], failure: str | None = None,
+            dof: int | None = None) -> Solution:
     residuals = [relation_residual(r, m) for r in rels]
     if failure is None and not all(r.ok for r in residuals):
         bad = [r for r in residuals if not r.ok]
         failure = "; ".join(f"{r.relation} is off by {r.distance:.3g} mm, {r.angle:.3g} rad" for r in bad)
-    return Solution(m, method, residuals, dof_left(rels, m), warnings, failure)
+    return Solution(m, method, residuals, dof_left(rels, m) if dof is None else dof, warnings, failure)
 
 
 def mover_centre(rels: list[Rel]) -> np.ndarray:
@@ -376,21 +411,10 @@ def solve(rels: list[Rel], method: str = "auto") -> Solution:
         return global_(rels)
     if method != "auto":
         raise ValueError(f"unknown method {method}")
-    ex = exact(rels)
-    if ex.ok:
-        return ex
-    seq = sequential(rels)
-    glo = global_(rels, seeds=[seq.motion] if seq.ok else [])
-    candidates = [s for s in (seq, glo) if s.ok]
-    if not candidates:
-        return glo
-    return min(candidates, key=lambda s: _cost(rels, s.motion))
-
-
-def _cost(rels: list[Rel], m: Motion) -> tuple[float, float]:
-    """Rotation (rounded, so that equal rotations compare by motion), then the mover's features' motion."""
-    motion = float(sum(np.sum((m.apply(r.a.point) - r.a.point) ** 2) for r in rels))
-    return (round(m.angle, 9), motion)
+    sol = _nearest(rels, "global")
+    if sol.ok and sol.dof_left == 0:
+        sol.method = "exact"  # the situation fixes the pose: what the thesis asks of LM-GEO (§3.7)
+    return sol
 
 
 def isolated(rels: list[Rel]) -> Solution:
@@ -552,7 +576,7 @@ def sequential(rels: list[Rel]) -> Solution:
     trans, rots = _constraints(replace(rels[0], a=rels[0].a.moved(total)))
     for rel in rels[1:]:
         current = replace(rel, a=rel.a.moved(total))
-        if relation_residual(current).ok:
+        if relation_residual(current).exact:
             step = Motion.identity(current.a.point)
         else:
             single = solve_one(current)
@@ -586,7 +610,7 @@ def sequential(rels: list[Rel]) -> Solution:
 _MIRROR = {"line-point": "point-line", "plane-point": "point-plane", "plane-line": "line-plane"}
 
 
-# == numerical solvers: exact and global ===========================================================
+# == the nearest solution: exact and global (compiler/nearest.py) ===================================
 
 def _scale(rels: list[Rel]) -> float:
     """A length to weigh directions against positions (mm)."""
@@ -594,313 +618,44 @@ def _scale(rels: list[Rel]) -> float:
     return max(10.0, float(np.ptp(pts, axis=0).max()))
 
 
-def _skew(v) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def _left_jacobian(w: np.ndarray) -> np.ndarray:
-    """J_l of SO(3): exp(ω + dω) ≈ exp(J_l dω) exp(ω)."""
-    theta = float(np.linalg.norm(w))
-    K = _skew(w)
-    if theta < 1e-6:
-        return np.eye(3) + 0.5 * K + K @ K / 6.0
-    return (np.eye(3) + ((1.0 - np.cos(theta)) / theta ** 2) * K
-            + ((theta - np.sin(theta)) / theta ** 3) * (K @ K))
-
-
-class _System:
-    """The constraints of a situation as a function of the chart parameters x = (ω, v) of the mover's
-    motion (:func:`_chart`): zero exactly when every relation holds. Direction parts are weighted by
-    a length ``L`` (mm) to be commensurate with positions; Jacobians are analytic."""
-
-    def __init__(self, rels: list[Rel], centre: np.ndarray, L: float):
-        self.rels, self.centre, self.L = rels, centre, L
-
-    def __call__(self, x: np.ndarray, jacobian: bool = False):
-        w = x[:3]
-        angle = float(np.linalg.norm(w))
-        R = np.eye(3) if angle == 0.0 else axis_angle_to_matrix(w / angle, angle)
-        Jl = _left_jacobian(w) if jacobian else None
-        c, v, L = self.centre, x[3:], self.L
-        rows, jac = [], []
-
-        def point(p):
-            q = R @ (p - c)
-            return q + c + v, (np.hstack([-_skew(q) @ Jl, np.eye(3)]) if jacobian else None)
-
-        def direction(d):
-            e = R @ d
-            return e, (np.hstack([-_skew(e) @ Jl, np.zeros((3, 3))]) if jacobian else None)
-
-        def add(r, J):
-            rows.append(np.atleast_1d(r))
-            if jacobian:
-                jac.append(np.atleast_2d(J))
-        for rel in self.rels:
-            a, b, kind = rel.a, rel.b, rel.type
-            p, Jp = point(a.point)
-            if kind == "frame-frame":
-                add(p - b.point, Jp)
-                for k in range(3):
-                    col, Jc = direction(a.rotation[:, k])
-                    add(L * (col - b.rotation[:, k]), L * Jc if jacobian else None)
-                continue
-            d, Jd = direction(a.direction) if a.direction is not None else (None, None)
-            if kind == "point-point":
-                add(p - b.point, Jp)
-            elif kind == "point-line":
-                P = np.eye(3) - np.outer(b.direction, b.direction)
-                add(P @ (p - b.point), P @ Jp if jacobian else None)
-            elif kind == "point-plane":
-                add(b.direction @ (p - b.point), b.direction @ Jp if jacobian else None)
-            elif kind == "line-point":
-                u = b.point - p
-                add(u - (u @ d) * d, (-(np.eye(3) - np.outer(d, d)) @ Jp - (np.outer(d, u) + (u @ d) * np.eye(3)) @ Jd)
-                    if jacobian else None)
-            elif kind == "line-line":
-                if rel.oriented:
-                    add(L * (d - b.direction), L * Jd if jacobian else None)
-                else:
-                    add(L * np.cross(d, b.direction), -L * _skew(b.direction) @ Jd if jacobian else None)
-                P = np.eye(3) - np.outer(b.direction, b.direction)
-                add(P @ (p - b.point), P @ Jp if jacobian else None)
-            elif kind == "line-plane":
-                add(L * (b.direction @ d), L * b.direction @ Jd if jacobian else None)
-                add(b.direction @ (p - b.point), b.direction @ Jp if jacobian else None)
-            elif kind == "plane-point":
-                u = b.point - p
-                add(d @ u, (u @ Jd - d @ Jp) if jacobian else None)
-            elif kind == "plane-line":
-                u = b.point - p
-                add(L * (d @ b.direction), L * b.direction @ Jd if jacobian else None)
-                add(d @ u, (u @ Jd - d @ Jp) if jacobian else None)
-            else:  # plane-plane: real faces: opposite normals; otherwise parallel either way
-                if rel.faces:
-                    add(L * (d + b.direction), L * Jd if jacobian else None)
-                else:
-                    add(L * np.cross(d, b.direction), -L * _skew(b.direction) @ Jd if jacobian else None)
-                add(b.direction @ (p - b.point), b.direction @ Jp if jacobian else None)
-        g = np.concatenate(rows)
-        return (g, np.vstack(jac)) if jacobian else g
-
-
-def _chart(x: np.ndarray, centre: np.ndarray) -> Motion:
-    """Motion of parameters x = (ω [rad], v [mm]): rotate by the axis-angle vector ω about ``centre``,
-    then translate by v."""
-    w = x[:3]
-    angle = float(np.linalg.norm(w))
-    R = np.eye(3) if angle == 0.0 else axis_angle_to_matrix(w / angle, angle)
-    return Motion(R, centre, x[3:].copy())
-
-
-def _params(m: Motion, centre: np.ndarray) -> np.ndarray:
-    """Inverse of ``_chart`` (ω with |ω| ≤ π)."""
-    axis, angle = m.axis_angle()
-    return np.concatenate([axis * angle, m.apply(centre) - centre])
+def _found_motion(found) -> Motion:
+    return Motion(found.R, found.c, found.v)
 
 
 def dof_left(rels: list[Rel], m: Motion) -> int:
-    """6 − rank of the constraint Jacobian at ``m`` (rotations scaled to mm)."""
-    centre = mover_centre(rels)
-    L = _scale(rels)
-    _, J = _System(rels, centre, L)(_params(m, centre), jacobian=True)
-    J = J * np.array([1.0 / L] * 3 + [1.0] * 3)  # per mm of motion either way
-    sv = np.linalg.svd(J, compute_uv=False)
-    return 6 - int(np.sum(sv > 1e-6 * max(1.0, float(sv.max()))))
+    """6 − rank of the relations' Jacobian at ``m`` (rotations scaled to mm by the situation's size)."""
+    from .nearest import Rows, _quat
+
+    rows = Rows(rels)
+    c = np.asarray(rows.c)
+    return rows.at(_quat(m.R), tuple((m.apply(c) - c).tolist())).dof
 
 
-def _min_norm(rels: list[Rel], x: np.ndarray, centre: np.ndarray, L: float,
-              iterations: int = 200) -> tuple[np.ndarray, bool]:
-    """From ``x``, the solution of the constraints (locally) nearest to the start x = 0 in the norm
-    |W ω|² + |v|² (W = ROTATION_WEIGHT): alternately project onto the solutions (Gauss–Newton with the
-    pseudo-inverse) and step towards the start within their tangent space, a bounded step at a time,
-    until the step vanishes (then x − 0 is normal to the solutions: a constrained minimum)."""
-    w = np.array([ROTATION_WEIGHT] * 3 + [1.0] * 3)
-    f = _System(rels, centre, L)
-    limit = np.array([0.2 * ROTATION_WEIGHT] * 3 + [0.2 * L] * 3)  # per step, in z = w x
+def _accept2(rels: list[Rel]) -> float:
+    """The squared rows still accepted as a solution (``ACCEPT_MM``, ``ACCEPT_RAD``)."""
+    return min(ACCEPT_MM, ACCEPT_RAD * _scale(rels)) ** 2
 
-    def clamp(y):
-        n = float(np.linalg.norm(y[:3]))
-        if n > np.pi:  # stay in the chart: ω is an axis-angle vector of at most a half turn
-            y = y.copy()
-            y[:3] *= (np.pi - 1e-9) / n
-        return y
 
-    def project(y):
-        for _ in range(50):
-            g, J = f(y, jacobian=True)
-            if float(np.max(np.abs(g))) <= 1e-12:
-                break
-            step = np.linalg.lstsq(J / w, -g, rcond=1e-8)[0] / w
-            y = clamp(y + step)
-        return y
-    def solved(y) -> bool:
-        return float(np.max(np.abs(f(y)))) <= 1e-10 * max(1.0, L / 10)
-    x = project(clamp(np.asarray(x, float)))
-    if not solved(x):
-        return x, False
-    radius = 1.0  # trust region, in units of ``limit``
-    for _ in range(iterations):
-        g, J = f(x, jacobian=True)
-        Jz = J / w
-        z = w * x
-        # the nearest point to the start on the constraints' linearisation: z' = Jz⁺ (Jz z − g); at its
-        # fixed point g = 0 and z lies in Jz's row space, normal to the solutions (a constrained minimum)
-        dz = np.linalg.lstsq(Jz, Jz @ z - g, rcond=1e-8)[0] - z
-        scale = float(np.max(np.abs(dz) / limit)) if dz.size else 0.0
-        if scale > radius:
-            dz = dz * (radius / scale)
-        predicted = float(z @ z - (z + dz) @ (z + dz))
-        if predicted <= 1e-20 * (1.0 + float(z @ z)):
-            break
-        y = project(clamp((z + dz) / w))
-        zy = w * y
-        actual = float(z @ z - zy @ zy)
-        if not solved(y) or actual <= 0.25 * predicted:  # the curvature of the solutions: a smaller region
-            radius /= 4.0
-            if actual > 0 and solved(y):
-                x = y
-            if radius < 1e-9:
-                break
-            continue
-        if actual > 0.75 * predicted and scale >= radius:
-            radius = min(radius * 2.0, 8.0)
-        moved = float(np.linalg.norm(zy - z))
-        x = y
-        if moved <= 1e-10 * (1.0 + float(np.linalg.norm(z))):
-            break
-    g = f(x)
-    return x, bool(np.all(np.isfinite(x)) and np.max(np.abs(g)) <= 1e-10 * max(1.0, L / 10))
+def _nearest(rels: list[Rel], method: str) -> Solution:
+    from .nearest import nearest
+
+    found = nearest(rels, seeds=lambda: [solve_one(r).motion.R for r in rels], accept2=_accept2(rels))
+    m = _found_motion(found)
+    sol = _finish(rels, m, method, [], None if found.feasible else "no motion satisfies every relation",
+                  dof=found.dof)
+    return sol
 
 
 def exact(rels: list[Rel]) -> Solution:
-    centre = mover_centre(rels)
-    L = _scale(rels)
-    x, converged = _min_norm(rels, np.zeros(6), centre, L)
-    m = _chart(x, centre)
-    sol = _finish(rels, m, "exact", [])
-    if not converged and sol.failure is None:
-        sol.failure = "Newton's method did not converge"
+    sol = _nearest(rels, "exact")
     if sol.failure is None and sol.dof_left > 0:
         sol.failure = (f"the situation leaves {sol.dof_left} degree{'s' * (sol.dof_left > 1)} of freedom: the "
                        "exact method needs one that fixes the pose")
     return sol
 
 
-def _wahba_seed(rels: list[Rel], centre: np.ndarray) -> np.ndarray | None:
-    """Chart parameters of the rotation that best aligns the situation's direction pairs and point pairs
-    (Wahba's problem, by SVD), with the translation that then matches the paired points' centroids."""
-    pairs, points = [], []
-    for rel in rels:
-        a, b = rel.a, rel.b
-        if rel.type == "point-point":
-            points.append((a.point, b.point))
-        elif rel.type == "line-line":
-            pairs.append((a.direction, b.direction if rel.oriented or a.direction @ b.direction >= 0
-                          else -b.direction))
-        elif rel.type == "plane-plane":
-            pairs.append((a.direction, -b.direction if rel.faces or a.direction @ b.direction < 0 else b.direction))
-        elif rel.type == "frame-frame":
-            pairs += [(a.rotation[:, k], b.rotation[:, k]) for k in range(3)]
-            points.append((a.point, b.point))
-    if len(points) >= 2:
-        ca = np.mean([p for p, _ in points], axis=0)
-        cb = np.mean([q for _, q in points], axis=0)
-        scale = max(1.0, max(float(np.linalg.norm(p - ca)) for p, _ in points))
-        pairs += [((p - ca) / scale, (q - cb) / scale) for p, q in points]
-    if len(pairs) < 2:
-        return None
-    B = sum(np.outer(w, u) for u, w in pairs)
-    U, _, Vt = np.linalg.svd(B)
-    R = U @ np.diag([1.0, 1.0, float(np.linalg.det(U @ Vt))]) @ Vt
-    m = Motion(R, centre, np.zeros(3))
-    if points:
-        m = Motion(R, centre, np.mean([q - m.apply(p) for p, q in points], axis=0))
-    return _params(m, centre)
-
-
-def _cube_rotations() -> list[np.ndarray]:
-    """The 24 rotations that map the cube onto itself: last-resort starting points."""
-    out = []
-    for perm in ((0, 1, 2), (1, 2, 0), (2, 0, 1), (1, 0, 2), (0, 2, 1), (2, 1, 0)):
-        for signs in ((1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1), (-1, 1, 1), (1, -1, 1), (1, 1, -1),
-                      (-1, -1, -1)):
-            R = np.zeros((3, 3))
-            for i, (j, sgn) in enumerate(zip(perm, signs)):
-                R[i, j] = sgn
-            if np.linalg.det(R) > 0:
-                out.append(R)
-    return out
-
-
-def global_(rels: list[Rel], seeds: list[Motion] = ()) -> Solution:
-    centre = mover_centre(rels)
-    L = _scale(rels)
-    starts = [np.zeros(6)] + [_params(solve_one(r).motion, centre) for r in rels] + \
-        [_params(s, centre) for s in seeds]
-    wahba = _wahba_seed(rels, centre)
-    if wahba is not None:
-        starts.append(wahba)
-    best = _best_from(rels, starts, centre, L)
-    if best is None:  # last resort: start from every rotation of the cube group
-        best = _best_from(rels, [_params(Motion(R, centre, np.zeros(3)), centre) for R in _cube_rotations()],
-                          centre, L)
-    if best is not None:
-        return _finish(rels, best, "global", [])
-    m = _chart(_least_squares(rels, np.zeros(6), centre, L), centre)
-    return _finish(rels, m, "global", [], "no motion satisfies every relation")
-
-
-def _best_from(rels, starts, centre, L) -> Motion | None:
-    best = None
-    f = _System(rels, centre, L)
-    w = np.array([ROTATION_WEIGHT] * 3 + [1.0] * 3)
-    reached: list[np.ndarray] = []
-    for x0 in starts:
-        x1 = _least_squares(rels, x0, centre, L)  # reach the solutions...
-        if float(np.max(np.abs(f(x1)))) > 1e-8 * max(1.0, L / 10):
-            continue  # a local minimum of the violation, not a solution
-        if any(float(np.linalg.norm(w * (x1 - r))) <= 1e-6 * (1.0 + L) for r in reached):
-            continue  # the same solution as from an earlier start: the same nearest one
-        reached.append(x1)
-        x, converged = _min_norm(rels, x1, centre, L)  # ...then the one nearest the start
-        if not converged:
-            continue
-        m = _chart(x, centre)
-        if not all(relation_residual(r, m).ok for r in rels):
-            continue
-        cost = _cost(rels, m)
-        if best is None or cost < best[0]:
-            best = (cost, m)
-    return None if best is None else best[1]
-
-
-def _least_squares(rels: list[Rel], x: np.ndarray, centre: np.ndarray, L: float) -> np.ndarray:
-    """Levenberg–Marquardt on the constraint violation from ``x``: a solution when there is one near, else
-    the parameters that bring the relations nearest to holding (to say by how much they conflict)."""
-    f = _System(rels, centre, L)
-    lam = 1e-3
-    g = f(x)
-    for _ in range(200):
-        if float(np.max(np.abs(g))) <= 1e-12:
-            break
-        g, J = f(x, jacobian=True)
-        A = J.T @ J
-        step = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), -J.T @ g)
-        x_new = x + step
-        n = float(np.linalg.norm(x_new[:3]))
-        if n > np.pi:
-            x_new[:3] *= (np.pi - 1e-9) / n
-        g_new = f(x_new)
-        if float(np.sum(g_new ** 2)) < float(np.sum(g ** 2)):
-            x, g, lam = x_new, g_new, max(lam / 3, 1e-12)
-            if float(np.linalg.norm(step)) < 1e-13:
-                break
-        else:
-            lam *= 4
-            if lam > 1e12:
-                break
-    return x
+def global_(rels: list[Rel]) -> Solution:
+    return _nearest(rels, "global")
 
 
 # == situations of a world =========================================================================

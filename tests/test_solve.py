@@ -267,3 +267,60 @@ def test_results_are_bit_identical():
     rels, _, _ = corner()
     a, b = solve(rels), solve(rels)
     assert np.array_equal(a.motion.pose().matrix(), b.motion.pose().matrix())
+
+
+# -- known wrong answers of the former global method (regression tests) --------------------------------
+
+def test_points_on_the_three_corner_faces_are_reached_by_a_pure_translation():
+    # Three point-plane relations whose normals span space: a translation alone satisfies them, so the
+    # nearest solution turns nothing (the former weighted search turned the cube 0.68 degrees).
+    world = EXAMPLES / "annexe-a" / "annexe-a.lmw"
+    out = solve_situation(world, "((point-P1 SUR face-B1) (point-P2 SUR face-B2) (point-P3 SUR face-B3))")
+    assert out.ok, [d.message for d in out.diagnostics]
+    assert out.result["rotation_angle"] == 0.0
+    assert max(r["distance_mm"] for r in out.result["residuals"]) <= 1e-9
+    # the smallest translation: the one that moves each point straight onto its wall (the floor, the
+    # walls x = 0 and y = 0 of the corner turned 20 degrees about z)
+    assert np.linalg.norm(out.result["translation"]) == pytest.approx(340.2, abs=0.05)
+
+
+def test_the_generators_situation_424189_is_solved():
+    # consistent by construction (tests/test_solve_properties.py), but "no motion satisfies every relation"
+    # for the former method
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_solve_properties import consistent
+    rels, _, _ = consistent(np.random.default_rng(424189), ["point-line", "plane-point", "point-line", "line-point"])
+    sol = solve(rels)
+    assert sol.ok, sol.failure
+    assert max(max(r.distance, r.angle) for r in sol.residuals) <= 1e-9
+
+
+# Two lines through two points and a point on a point: the pose is fixed with one equation to spare. The
+# coordinates are written with 9 decimals: the situation is consistent to about 2e-9 mm only.
+SPARE = """(ROBOT pince (OUTIL r-robot) (CONFIG-INITIALE (0 30 100 0 50 0)))
+(SOLIDE A (POSE (0 0 0))
+  (DROITE l1 (43.944101495 57.492698241 -44.968389452) (0.869555909 0.148364193 0.471020792))
+  (DROITE l2 (36.967419830 57.013049961 -17.468711532) (-0.779486234 -0.618379176 0.100042022))
+  (POINT p (30.993973053 15.418907527 13.621597629)))
+(SOLIDE B FIXE (POSE (0 0 0))
+  (POINT q1 (77.631954413 141.147341758 -13.641303450))
+  (POINT q2 (57.375817068 122.788379703 21.885175769))
+  (POINT q3 (76.773360122 101.698502471 50.240160438)))
+"""
+
+
+@pytest.mark.parametrize("decimals", [9, 3])
+def test_a_situation_with_an_equation_to_spare_holds_within_the_documented_tolerance(tmp_path, decimals):
+    import re
+
+    from lmobj.compiler.solve import ACCEPT_MM, ACCEPT_RAD
+    text = re.sub(r"-?\d+\.\d+", lambda m: f"{float(m.group()):.{decimals}f}", SPARE)
+    world = tmp_path / "spare.lmw"
+    world.write_text(text, encoding="utf-8")
+    out = solve_situation(world, "((l1 SUR q1) (l2 SUR q2) (p SUR q3))")
+    assert out.ok and out.diagnostics == [], [(d.code, d.message) for d in out.diagnostics]
+    assert out.result["dof_left"] == 0
+    worst = max(r["distance_mm"] for r in out.result["residuals"])
+    assert worst <= (1e-8 if decimals == 9 else ACCEPT_MM)
+    assert max(r["angle_rad"] for r in out.result["residuals"]) <= ACCEPT_RAD
