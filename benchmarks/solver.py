@@ -1,33 +1,42 @@
-"""Solver benchmark: time per solve by number of relations, against scipy.optimize.least_squares on the
-same residuals, and the success rate of the methods on random consistent situations.
+"""Solver benchmark: ours against scipy's least_squares and SLSQP and a plain numpy Levenberg–Marquardt, side by
+side in one run, on random consistent situations.
 
-    python benchmarks/solver.py [--situations 200] [--success 10000] [--seed 0]
+    python benchmarks/solver.py [--situations 10000] [--seed 0]
 
-Situations are random and consistent by construction (the generator of tests/test_solve_properties.py:
-a random ground-truth motion, relations of 1–4 random types made to hold after it).
+Situations are random and consistent by construction (the generator of tests/test_solve_properties.py: a
+random ground-truth motion, 1–4 relations of random types made to hold after it). Each one is solved, in
+the same loop and from the same start (no motion), by
 
-1. Median µs per `solve(rels)` (method auto) for 1, 2, 3 and 4 relations (--situations each), and in the
-   same loop `scipy.optimize.least_squares` on the same residual function (`_System`, with its analytic
-   Jacobian; method "trf", since "lm" needs as many residuals as unknowns; xtol = ftol = gtol = 1e-12),
-   from the same start (no motion); it counts as solved when every residual is within the tolerance our
-   solver demands of a solution (1e-10 × max(1, L/10)).
-   Ours does more than find *a* solution: it also moves to the solution nearest the start (the SPEC's
-   minimal motion), and for several relations tries the exact, sequential and global methods.
-2. Success rate on --success situations (1–4 relations, types drawn uniformly): the thesis's sequential
-   method alone, the thesis's §3.7 strategy (the exact solve when the situation fixes the pose, the
-   sequential method otherwise), and ours (auto). Success: the method returns a motion under which every
-   relation holds within 1e-9.
+* **ours**: ``solve(rels)`` (method ``auto``: the thesis's rule for one relation, the nearest solution for
+  several), everything included (residuals, degrees of freedom, the ``Solution``);
+* **least_squares**: ``scipy.optimize.least_squares`` (trf; ``lm`` needs as many rows as unknowns) on the
+  same rows (``compiler/nearest.py``) with their analytic Jacobian, tolerances 1e-12
+  (``tests/reference_solvers.py``, as the two below);
+* **SLSQP**: ``scipy.optimize.minimize(method="SLSQP")``, the nearest solution in two stages: the smallest
+  rotation |ω|² subject to the rows, then the smallest translation subject to the rows and to that
+  rotation; analytic Jacobians, at most 100 iterations a stage;
+* **numpy LM**: a plain Levenberg–Marquardt on the same rows (numpy, ``np.linalg.solve``), what an
+  afternoon gives.
 
-Prints Markdown tables for docs/performance.md.
+The motion is parametrised, for the scipy methods and the LM, by an axis-angle vector ω about the mover's
+centre and a translation v. A method *solves* a situation when every relation then holds within 1e-9 mm
+and rad. Ours is *no farther* than SLSQP's when SLSQP's rotation is not smaller (by more than 1e-7 rad)
+and, rotations being equal, when SLSQP's second stage, from its own first stage, finds no smaller
+translation among the rotations no larger than ours (``tests/reference_solvers.py``); that check is not
+timed, and not made for one relation (there ours is the thesis's rule, rotating about the §4.4 centres,
+not the nearest solution). Times are CPU-bound wall times (µs) per solve;
+rows group situations by relation count and by the degrees of freedom ours leaves. Prints Markdown tables.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
 import warnings
+from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -37,77 +46,125 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from test_solve_properties import KINDS, consistent  # noqa: E402  (the tests' generator)
 
+import reference_solvers as R  # noqa: E402  (SLSQP and least_squares on our rows)
+from reference_solvers import HOLDS, Problem, holds, motion_of  # noqa: E402
+
 from lmobj.compiler import solve as S  # noqa: E402
 
 
-def holds(rels, sol) -> bool:
-    return sol.ok and all(r.distance <= 1e-9 and r.angle <= 1e-9 for r in sol.residuals)
 
-
-def scipy_solve(rels) -> tuple[float, bool]:
-    from scipy.optimize import least_squares
-
-    centre = S.mover_centre(rels)
-    L = S._scale(rels)
-    f = S._System(rels, centre, L)
-    tol = 1e-10 * max(1.0, L / 10)
+def timed(f, *args):
     t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r = least_squares(lambda x: f(x), np.zeros(6), jac=lambda x: f(x, jacobian=True)[1], method="trf",
-                          xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    out = f(*args)
+    return time.perf_counter() - t0, out
+
+
+def least_squares(rels) -> tuple[float, bool]:
+    return timed(R.least_squares, rels)
+
+
+def slsqp(rels):
+    dt, (ok, th, vs, x) = timed(R.slsqp, rels)
+    return dt, ok
+
+
+def numpy_lm(rels) -> tuple[float, bool]:
+    """A plain Levenberg–Marquardt: (JᵀJ + λ diag(JᵀJ)) dx = −Jᵀg, λ ×4 on failure, ÷3 on success."""
+    P = Problem(rels)
+    t0 = time.perf_counter()
+    x = np.zeros(6)
+    g = P.rows_at(x)
+    lam = 1e-3
+    for _ in range(200):
+        if float(np.max(np.abs(g))) <= 1e-12 * P.L:
+            break
+        g, J = P.both(x)
+        A = J.T @ J
+        step = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), -J.T @ g)
+        xn = x + step
+        gn = P.rows_at(xn)
+        if gn @ gn < g @ g:
+            x, g, lam = xn, gn, max(lam / 3.0, 1e-12)
+            if float(np.linalg.norm(step)) < 1e-13:
+                break
+        else:
+            lam *= 4.0
+            if lam > 1e12:
+                break
     dt = time.perf_counter() - t0
-    return dt, bool(np.max(np.abs(f(r.x))) <= tol)
+    return dt, holds(rels, motion_of(rels, x))
 
 
-def timing(n: int, count: int, rng) -> dict:
-    ours, theirs, ok_ours, ok_theirs = [], [], 0, 0
-    for _ in range(count):
-        rels, _, _ = consistent(rng, list(rng.choice(KINDS, size=n)))
+# -- the run ---------------------------------------------------------------------------------------
+
+def run(count: int, seed: int) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    for _ in range(20):  # warm-up
+        S.solve(consistent(rng, ["plane-plane", "point-plane"])[0])
+    out = []
+    for i in range(count):
+        n = int(rng.integers(1, 5))
+        kinds = [str(k) for k in rng.choice(KINDS, size=n)]
+        rels, _, _ = consistent(rng, kinds)
         t0 = time.perf_counter()
         sol = S.solve(rels)
-        ours.append(time.perf_counter() - t0)
-        ok_ours += holds(rels, sol)
-        dt, ok = scipy_solve(rels)
-        theirs.append(dt)
-        ok_theirs += ok
-    return {"ours": statistics.median(ours), "scipy": statistics.median(theirs),
-            "ok_ours": ok_ours / count, "ok_scipy": ok_theirs / count}
+        dt = time.perf_counter() - t0
+        ours_ok = sol.ok and all(r.distance <= HOLDS and r.angle <= HOLDS for r in sol.residuals)
+        ls = least_squares(rels)
+        sq = slsqp(rels)
+        lm = numpy_lm(rels)
+        out.append({"n": n, "dof": sol.dof_left, "ours": (dt, ours_ok), "least_squares": ls, "SLSQP": sq,
+                    "numpy LM": lm, "nearer": (None if n == 1 else R.no_farther_than_slsqp(rels, sol) if ours_ok else False)})
+        if (i + 1) % 1000 == 0:
+            print(f"... {i + 1}", file=sys.stderr)
+    return out
 
 
-def success(count: int, rng) -> dict:
-    wins = {"sequential": 0, "thesis §3.7 (exact, else sequential)": 0, "ours (auto)": 0}
-    for _ in range(count):
-        rels, _, _ = consistent(rng, list(rng.choice(KINDS, size=int(rng.integers(1, 5)))))
-        seq = S.sequential(rels) if len(rels) > 1 else S.isolated(rels)
-        wins["sequential"] += holds(rels, seq)
-        ex = S.exact(rels) if len(rels) > 1 else seq
-        wins["thesis §3.7 (exact, else sequential)"] += holds(rels, ex if ex.ok else seq)
-        wins["ours (auto)"] += holds(rels, S.solve(rels))
-    return {k: v / count for k, v in wins.items()}
+METHODS = ("ours", "least_squares", "SLSQP", "numpy LM")
+
+
+def _p99(xs):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(math.ceil(0.99 * len(xs))) - 1)]
+
+
+def table(rows: list[dict], key: str, title: str) -> None:
+    groups = defaultdict(list)
+    for r in rows:
+        groups[r[key]].append(r)
+    print(f"| {title} | situations | " + " | ".join(f"{m}: solved, median (µs), p99 (µs)" for m in METHODS) +
+          " | least_squares / ours | SLSQP / ours | ours no farther than SLSQP |")
+    print("|---:|---:|" + "---|" * len(METHODS) + "---:|---:|---:|")
+    for g in sorted(groups):
+        rs = groups[g]
+        cells = []
+        med = {}
+        for m in METHODS:
+            ts = [r[m][0] * 1e6 for r in rs]
+            med[m] = statistics.median(ts)
+            cells.append(f"{sum(r[m][1] for r in rs) / len(rs):.2%}, {med[m]:,.0f}, {_p99(ts):,.0f}")
+        near = [r["nearer"] for r in rs if r["nearer"] is not None]
+        print(f"| {g} | {len(rs)} | " + " | ".join(cells) +
+              f" | {med['least_squares'] / med['ours']:.1f} | {med['SLSQP'] / med['ours']:.1f} | "
+              f"{f'{sum(near)}/{len(near)}' if near else '—'} |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--situations", type=int, default=200, help="per relation count, for the timings")
-    ap.add_argument("--success", type=int, default=10_000, help="situations for the success rates")
+    ap.add_argument("--situations", type=int, default=10_000)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    rng = np.random.default_rng(args.seed)
-    for _ in range(20):  # warm-up
-        S.solve(consistent(rng, ["plane-plane", "point-plane"])[0])
-    print("| relations | ours, median (µs) | scipy least_squares, median (µs) | scipy / ours | ours solved | "
-          "scipy solved |")
-    print("|---:|---:|---:|---:|---:|---:|")
-    for n in (1, 2, 3, 4):
-        r = timing(n, args.situations, rng)
-        print(f"| {n} | {r['ours'] * 1e6:,.0f} | {r['scipy'] * 1e6:,.0f} | {r['scipy'] / r['ours']:.2f} | "
-              f"{r['ok_ours']:.1%} | {r['ok_scipy']:.1%} |")
+    rows = run(args.situations, args.seed)
+    print(f"{args.situations:,} situations, seed {args.seed}\n")
+    table(rows, "n", "relations")
     print()
-    print(f"| method | solved ({args.success:,} situations of 1–4 relations) |")
-    print("|---|---:|")
-    for name, rate in success(args.success, rng).items():
-        print(f"| {name} | {rate:.2%} |")
+    table(rows, "dof", "dof left")
+    print()
+    every = [r["ours"][0] * 1e6 for r in rows]
+    near = [r["nearer"] for r in rows if r["nearer"] is not None]
+    print(f"ours: solved {sum(r['ours'][1] for r in rows) / len(rows):.2%}, median {statistics.median(every):,.0f} µs, "
+          f"p99 {_p99(every):,.0f} µs (p99 / median {_p99(every) / statistics.median(every):.1f}); "
+          f"no farther than SLSQP in {sum(near)} of {len(near)} situations SLSQP solves")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,12 @@
-"""Shared test setup: the examples and the `--update-goldens` option (golden files under tests/golden/)."""
+"""Shared test setup: the examples, the `--update-goldens` option (golden files under tests/golden/) and the
+Hypothesis profiles.
+
+Hypothesis runs derandomized by default (profile `derandomized`: the same examples on every run, so the suite
+passes or fails by the code, not by luck). The `random` profile draws fresh random examples, ten times as many
+(see `examples`): `LMOBJ_HYPOTHESIS=random python -m pytest` (or `--hypothesis-profile=random`). The tests
+marked `slow` are left out of the default run (pyproject.toml: `-m "not slow"`); `-m slow` runs them alone,
+under the `random` profile unless a profile is named.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +14,8 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+from hypothesis_profiles import RANDOM
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -14,6 +24,19 @@ EXAMPLES = ROOT / "examples"
 def pytest_addoption(parser):
     parser.addoption("--update-goldens", action="store_true", default=False,
                      help="rewrite golden files under tests/golden/ instead of comparing (review the diff!)")
+
+
+def _asks_for_slow(config) -> bool:
+    expr = config.getoption("markexpr") or ""
+    return "slow" in expr and "not slow" not in expr
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_configure(config):
+    # after Hypothesis's own plugin has loaded a profile named by --hypothesis-profile
+    if _asks_for_slow(config) and not config.getoption("hypothesis_profile", None) \
+            and "LMOBJ_HYPOTHESIS" not in os.environ:
+        settings.load_profile(RANDOM)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -10,8 +10,9 @@ import re
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from conftest import example_programs, example_worlds
 from lmobj.compiler.pipeline import Result, check_program, check_world
@@ -51,14 +52,14 @@ def run(text: str, path: Path, world: bool) -> Result:
     return check_program(path, source=source)
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(400))
 @given(st.lists(st.sampled_from(VOCABULARY), max_size=40), st.booleans())
 def test_token_soup(tokens, world):
     text = " ".join(tokens)
     assert_well_behaved(run(text, Path("soup.lmw" if world else "soup.lmo"), world))
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(200))
 @given(st.binary(max_size=200))
 def test_arbitrary_text(data):
     text = data.decode("utf-8", errors="replace")
@@ -97,7 +98,7 @@ operations = st.lists(st.tuples(st.sampled_from(["delete", "insert", "swap", "du
 def test_mutations_of_examples(path):
     tokens = TOKEN.findall(path.read_text(encoding="utf-8"))
 
-    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
+    @settings(max_examples=examples(60))
     @given(operations)
     def check(ops):
         text = " ".join(mutate(tokens, ops, VOCABULARY))

@@ -5,8 +5,9 @@ from __future__ import annotations
 import string
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from conftest import example_programs, example_worlds
 from lmobj.compiler import ast
@@ -141,7 +142,7 @@ programs = st.lists(instructions, max_size=5).map(
     lambda items: ast.Program(tuple(items), span=None, source=None))
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(300))
 @given(programs)
 def test_generated_programs_round_trip(program):
     printed = format_program(program)

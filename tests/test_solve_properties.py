@@ -1,10 +1,14 @@
 """Property tests of the solver on random worlds (hypothesis drives seeded numpy generators).
 
-- single relations match the SPEC §4 rule, computed here independently (other formulas: quaternions
+- single relations match the thesis's rule for one relation (§3.5.1), computed here independently (other formulas: quaternions
   from two vectors, least-squares intersections);
 - random situations of 1–4 relations, consistent by construction around a random ground truth, are
   solved with every residual ≤ 1e-9; solving again from the result is the identity; results are
-  bit-identical across runs; fully constrained situations return the ground truth from a nearby start.
+  bit-identical across runs; fully constrained situations return the ground truth from a nearby start;
+- the answer is never farther (rotation, then motion) than SLSQP's nearest solution from the same start.
+
+Hypothesis is derandomized here (tests/hypothesis_profiles.py); the `slow` tests draw many more random
+examples (`-m slow`).
 """
 
 from __future__ import annotations
@@ -12,12 +16,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+import pytest
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from lmobj.compiler.solve import Geo, Rel, relation_residual, solve, solve_one
-
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def unit(rng) -> np.ndarray:
@@ -58,7 +62,7 @@ def random_geo(rng, shape: str, side: str, real: bool) -> Geo:
     return Geo("f", "plane", real, side, p, n, polygon=poly)
 
 
-# -- the SPEC §4 rule, written again -------------------------------------------------------------------
+# -- the rule for one relation (thesis §3.5), written again -------------------------------------------------------------------
 
 def quat_rotation(a, b) -> np.ndarray:
     """The smallest rotation from unit a to unit b, from the quaternion (1 + a·b, a × b)."""
@@ -70,7 +74,7 @@ def quat_rotation(a, b) -> np.ndarray:
 
 
 def spec_rule(a: Geo, b: Geo, oriented: bool, faces: bool):
-    """(R, C, t) of SPEC §4 for `a` on the mover and `b` fixed; None when the case is degenerate."""
+    """(R, C, t) of the rule for one relation for `a` on the mover and `b` fixed; None when the case is degenerate."""
     kind = f"{a.shape}-{b.shape}"
     mirror = {"line-point", "plane-point", "plane-line"}
     if kind in mirror:
@@ -134,7 +138,7 @@ PAIRS = [("point", "point"), ("point", "line"), ("point", "plane"), ("line", "po
          ("axis", "axis"), ("line", "plane"), ("plane", "point"), ("plane", "line"), ("plane", "plane")]
 
 
-@settings(max_examples=400, **SETTINGS)
+@settings(max_examples=examples(400))
 @given(st.integers(0, 2 ** 32 - 1), st.sampled_from(PAIRS), st.booleans(), st.booleans())
 def test_single_relation_matches_the_rule(seed, pair, real_a, real_b):
     rng = np.random.default_rng(seed)
@@ -210,7 +214,7 @@ KINDS = ["point-point", "point-line", "point-plane", "line-point", "line-line", 
          "plane-point", "plane-line", "plane-plane"]
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=examples(150))
 @given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=1, max_size=4))
 def test_consistent_situations_are_solved(seed, kinds):
     rng = np.random.default_rng(seed)
@@ -229,7 +233,7 @@ def test_consistent_situations_are_solved(seed, kinds):
     assert np.linalg.norm(still.motion.t) <= 1e-9
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=examples(100))
 @given(st.integers(0, 2 ** 32 - 1), st.sampled_from([
     ["point-point", "point-point", "point-point"],
     ["plane-plane", "plane-plane", "plane-plane"],
@@ -256,3 +260,43 @@ def test_fully_constrained_situations_return_the_ground_truth(seed, kinds):
     inverse = offset.inverse()
     np.testing.assert_allclose(sol.motion.pose().matrix(), inverse.pose().matrix(), atol=1e-7)
     del pre
+
+
+@pytest.mark.slow
+@settings(max_examples=examples(2000))
+@given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=1, max_size=4))
+def test_many_consistent_situations_are_solved(seed, kinds):
+    test_consistent_situations_are_solved.hypothesis.inner_test(seed, kinds)
+
+
+# -- the nearest solution, against SLSQP's from the same start ----------------------------------------
+
+def _no_farther_than_slsqp(seed, kinds):
+    pytest.importorskip("scipy")
+    from reference_solvers import no_farther_than_slsqp
+    rels, _, _ = consistent(np.random.default_rng(seed), kinds)
+    sol = solve(rels)
+    assert sol.ok, sol.failure
+    assert no_farther_than_slsqp(rels, sol) is not False, (kinds, sol.motion.angle)
+
+
+def test_the_nearest_solution_is_no_farther_than_slsqps_when_slsqp_trades_rotation_for_translation():
+    # found by the property test below: SLSQP's rotation is 1.8e-8 rad larger and its translation 0.0085 mm
+    # smaller; among rotations no larger than ours, SLSQP finds ours
+    _no_farther_than_slsqp(4871, ["plane-line", "plane-point"])
+
+
+# One relation follows the thesis's rule (rotation about the §4.4 centres), not the nearest solution, and is
+# tested against it above: SLSQP's smaller translation of the features' mean is not the rule's.
+
+@settings(max_examples=examples(40))
+@given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=2, max_size=4))
+def test_the_nearest_solution_is_never_farther_than_slsqps(seed, kinds):
+    _no_farther_than_slsqp(seed, kinds)
+
+
+@pytest.mark.slow
+@settings(max_examples=examples(600))
+@given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=2, max_size=4))
+def test_the_nearest_solution_is_never_farther_than_slsqps_many(seed, kinds):
+    _no_farther_than_slsqp(seed, kinds)
