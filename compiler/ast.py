@@ -70,6 +70,11 @@ class TrueLit(Node):
 
 
 @dataclass(frozen=True)
+class GuardActive(Node):
+    """``(GARDE-ACTIVE)``: did a guard (GARDE) stop the last guarded motion?"""
+
+
+@dataclass(frozen=True)
 class BinOp(Node):
     op: str  # + - * /
     left: Expr
@@ -116,7 +121,7 @@ class Vrf(Node):
     situation: Situation
 
 
-Expr = Union[Number, Var, Sensor, TrueLit, BinOp, Compare, Not, And, Or, VectorLit, Vrf]
+Expr = Union[Number, Var, Sensor, TrueLit, GuardActive, BinOp, Compare, Not, And, Or, VectorLit, Vrf]
 
 
 # -- transformations -------------------------------------------------------------------------------
@@ -615,12 +620,26 @@ class WIncertitude(Node):
 
 
 @dataclass(frozen=True)
+class WLoopBound(Node):
+    """(TANTQUE-MAX n): a TANTQUE stops the program after n iterations."""
+
+    value: Expr
+
+
+@dataclass(frozen=True)
+class WCollision(Node):
+    """(SEUIL-COLLISION n): a transfer that meets a force above n newtons stops the program."""
+
+    value: Expr
+
+
+@dataclass(frozen=True)
 class WConfig(Node):
     name: Name
     values: tuple[Expr, ...]  # degrees
 
 
-WorldForm = Union[WSolid, WRobot, WIncertitude, WConfig, Declaration]
+WorldForm = Union[WSolid, WRobot, WIncertitude, WLoopBound, WCollision, WConfig, Declaration]
 
 
 @dataclass(frozen=True)

@@ -731,7 +731,7 @@ class _Checker:
         its direction, or a point: its position)."""
         if isinstance(e, ast.Number) or isinstance(e, ast.Sensor):
             return Type.NUMBER
-        if isinstance(e, ast.TrueLit):
+        if isinstance(e, (ast.TrueLit, ast.GuardActive)):
             return Type.BOOL
         if isinstance(e, ast.Var):
             return self.var(e, state, names)

@@ -676,6 +676,9 @@ class _Builder(Transformer):
     def true(self, c):
         return ast.TrueLit(span=self._tspan(c[0]))
 
+    def guard_active(self, c):
+        return ast.GuardActive(span=self._span(c[0], c[-1]))
+
     def paren(self, c):
         # Parentheses leave no node, but a diagnostic about the expression underlines them too.
         return dataclasses.replace(c[1], span=self._span(c[0], c[-1]))
@@ -713,6 +716,12 @@ class _Builder(Transformer):
 
     def incertitude(self, c):
         return ast.WIncertitude(c[2], c[3], span=self._span(c[0], c[-1]))
+
+    def loop_bound(self, c):
+        return ast.WLoopBound(c[2], span=self._span(c[0], c[-1]))
+
+    def collision(self, c):
+        return ast.WCollision(c[2], span=self._span(c[0], c[-1]))
 
     def config(self, c):
         return ast.WConfig(self._name(c[2]), tuple(c[4:-2]), span=self._span(c[0], c[-1]))

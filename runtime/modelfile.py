@@ -17,7 +17,7 @@ def _pose(p):
 
 
 def save(path: Path, model) -> None:
-    from lmobj.compiler.cli import write_atomically
+    from lmobj.compiler.files import write_atomically
 
     names = model.names
     obj = {"format": FORMAT,

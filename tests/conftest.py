@@ -1,5 +1,5 @@
-"""Shared test setup: the examples, the `--update-goldens` option (golden files under tests/golden/) and the
-Hypothesis profiles.
+"""Shared test setup: the examples, the `--update-goldens` option (golden files under tests/golden/), the
+dependency versions in the test run's header, and the Hypothesis profiles.
 
 Hypothesis runs derandomized by default (profile `derandomized`: the same examples on every run, so the suite
 passes or fails by the code, not by luck). The `random` profile draws fresh random examples, ten times as many
@@ -19,6 +19,23 @@ from hypothesis_profiles import RANDOM
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
+
+
+def pytest_report_header(config):
+    """The versions of lmobj's dependencies this run tests (pyproject.toml bounds them)."""
+    import re
+    import tomllib
+    from importlib.metadata import PackageNotFoundError, version
+
+    names = [re.match(r"[A-Za-z0-9_.-]+", r).group(0) for r in
+             tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["dependencies"]]
+    found = []
+    for name in names:
+        try:
+            found.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            found.append(f"{name} (not installed)")
+    return "dependencies tested: " + ", ".join(found)
 
 
 def pytest_addoption(parser):
