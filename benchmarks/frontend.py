@@ -1,6 +1,7 @@
 """Front-end benchmark: parse + check throughput, and whole-process `lmobjc --check` time.
 
     python benchmarks/frontend.py [--instructions 10000] [--repeat 5] [--runs 15]
+    python benchmarks/frontend.py --sizes 1000,10000,30000 [--repeat 5]
 
 1. Throughput, in process (after import and a warm-up): a generated program of about 10,000
    instructions is parsed and checked against examples/annexe-a/annexe-a.lmw; median of --repeat runs.
@@ -10,6 +11,9 @@
    alone; `--check` also lowers and runs the static checks: benchmarks/static_checks.py) against `python -c pass`, run
    alternately --runs times each in this one run; medians, and the same with the URDF cache off
    (LMOBJ_NO_CACHE=1, so yourdfpy is imported).
+
+3. With --sizes: only the parse time per instruction by program size (the annexe-a mix), as lmobjc parses
+   (the garbage collector paused), with the collector running, and raw Lark on the same text.
 
 Prints a Markdown table for docs/performance.md.
 """
@@ -87,6 +91,44 @@ def throughput(text: str, repeat: int) -> dict:
     return {"instructions": n, "tokens": tokens, "parse": p, "check": c, "rate": n / (p + c)}
 
 
+def scaling(sizes: list[int], repeat: int) -> list[dict]:
+    """Parse time per instruction by program size (the annexe-a mix): the parse as lmobjc runs it (the
+    collector paused), the same with the collector running, and raw Lark (the grammar's parser building a
+    plain tree, no AST) on the same folded text; medians of ``repeat`` runs after a warm-up."""
+    import gc
+
+    from lmobj.compiler.diagnostics import Diagnostics
+    from lmobj.compiler.parse import _parse_forms, parse_program
+    from lmobj.compiler import ast
+    from lmobj.compiler.names import fold_accents
+    from lmobj.compiler.source import SourceFile
+    from lmobj.grammar import build_parser
+
+    raw = build_parser()
+    out = []
+    for n in sizes:
+        text = annexe_a_mix(n)
+        source = SourceFile.from_text("generated.lmo", text)
+        folded = fold_accents(text)
+        runs = {"parse": [], "parse, collector running": [], "raw Lark": []}
+        for k in range(repeat + 1):
+            t0 = time.perf_counter()
+            program = parse_program(source, Diagnostics())
+            t1 = time.perf_counter()
+            _parse_forms(source, Diagnostics(), whole="program", form="instruction")
+            t2 = time.perf_counter()
+            raw.parse(folded, start="program")
+            t3 = time.perf_counter()
+            if k:
+                runs["parse"].append(t1 - t0)
+                runs["parse, collector running"].append(t2 - t1)
+                runs["raw Lark"].append(t3 - t2)
+            gc.collect()
+        count = sum(1 for _ in ast.walk_instructions(program.instructions))
+        out.append({"instructions": count, **{key: statistics.median(v) / count * 1e6 for key, v in runs.items()}})
+    return out
+
+
 def whole_process(runs: int) -> dict:
     example = str(ROOT / "examples" / "annexe-a" / "simplifie.lmo")
     commands = {
@@ -105,7 +147,16 @@ def main() -> None:
     ap.add_argument("--instructions", type=int, default=10_000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--sizes", default=None,
+                    help="comma-separated program sizes: print only the parse time per instruction by size")
     args = ap.parse_args()
+    if args.sizes:
+        print("| instructions | parse (µs/instr) | collector running (µs/instr) | raw Lark (µs/instr) |")
+        print("|---:|---:|---:|---:|")
+        for r in scaling([int(x) for x in args.sizes.split(",")], args.repeat):
+            print(f"| {r['instructions']:,} | {r['parse']:.0f} | {r['parse, collector running']:.0f} | "
+                  f"{r['raw Lark']:.0f} |")
+        return
     print("| mix | instructions | tokens/instr | parse (s) | check (s) | instructions/s |")
     print("|---|---:|---:|---:|---:|---:|")
     for name, make in (("annexe-a", annexe_a_mix), ("all-forms", all_forms_mix)):

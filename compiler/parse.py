@@ -15,9 +15,11 @@ first syntax error is reported.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import re
 import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -63,7 +65,26 @@ def parse_situation(source: SourceFile, diags: Diagnostics):
         return None
 
 
+@contextmanager
+def _collector_paused():
+    """The cyclic garbage collector off while the AST is built: its passes over the ever larger tree made
+    the parse time per instruction grow with the program (a third of the parse of 30,000 instructions).
+    The parse makes no garbage cycles worth collecting; the collector is left as the caller had it."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def _parse(source: SourceFile, diags: Diagnostics, *, whole: str, form: str) -> list | None:
+    with _collector_paused():
+        return _parse_forms(source, diags, whole=whole, form=form)
+
+
+def _parse_forms(source: SourceFile, diags: Diagnostics, *, whole: str, form: str) -> list | None:
     folded = fold_accents(source.text)
     had_errors = diags.has_errors
     try:

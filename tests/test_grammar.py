@@ -118,3 +118,34 @@ def test_world_language_parses():
     assert not diags.has_errors, [d.message for d in diags]
     kinds = [type(f).__name__ for f in world.forms]
     assert kinds == ["WIncertitude", "WConfig", "WRobot", "WSolid"]
+
+
+# -- the parse pauses the garbage collector (parse time linear in program size) ---------------------
+
+def test_the_parse_runs_with_the_garbage_collector_paused_and_restores_it(monkeypatch):
+    # Python's collector runs ever longer passes over the ever larger AST: 33-39 % of the parse time of a
+    # 30,000-instruction program, per-instruction time growing with size (docs/performance.md)
+    import gc
+
+    from lmobj.compiler import parse as P
+    seen = []
+    number = P._Builder._number
+
+    def spy(self, tok):
+        seen.append(gc.isenabled())
+        return number(self, tok)
+    monkeypatch.setattr(P._Builder, "_number", spy)
+    assert gc.isenabled()
+    parse("(I = 2.0)\n(J = 3.0)")
+    assert seen and not any(seen)
+    assert gc.isenabled()
+    # also after a syntax error, and left off when the caller had turned it off
+    diags = Diagnostics()
+    assert parse_program(SourceFile.from_text("t.lmo", "(I = 2.0))((J"), diags) is None
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        parse("(I = 2.0)")
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
