@@ -29,6 +29,7 @@ from .diagnostics import Diagnostics, Label
 from .geometry import Pose, axis_angle_to_matrix, concat, normalize
 from .kinematics import initial_configuration, tool_pose
 from .model import Model
+from .nearest import Rows, quaternion
 from .solve import Motion, Rel, Solution, geo, relation_residual, solve
 from .world import Config, Entity, Feature, Frame, Solid
 
@@ -737,27 +738,51 @@ class _Lowerer:
         return node
 
     def _rotation_angle(self, rel: Rel, tool0: Pose, start: Pose, axis_tool, point_tool) -> float:
-        """The signed angle (radians) about an imposed axis, from ``start``, that makes the contact."""
+        """The signed angle (radians, within ±90°) about an imposed axis, from ``start``, that makes the
+        contact; the smallest one when several do.
+
+        In closed form: turned by θ about a fixed axis, every row of the relation (compiler/nearest.py)
+        is affine in (sin θ, cos θ), g(θ) = A₀ + sin θ A₁ + cos θ A₂ (three evaluations give A₀, A₁, A₂),
+        so |g|² is a trigonometric polynomial of degree 2 whose stationary points are the roots of a
+        quartic in e^{iθ}; they, 0 and ±90° are the candidates, the relation's residual picks one."""
         axis_w, point_w = start.R @ axis_tool, start.apply(point_tool)
         a0 = rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
         moved = replace(rel, a=a0)
+        rows = Rows([moved])
+        arm = np.array(rows.c) - point_w
+
+        def g(theta: float) -> np.ndarray:  # the rows turned by θ about the axis (v: the centre's motion)
+            R = axis_angle_to_matrix(axis_w, theta)
+            return rows.eval(quaternion(R), tuple(R @ arm - arm))[0][:, 6]
 
         def err(theta: float) -> float:
             r = relation_residual(moved, Motion(axis_angle_to_matrix(axis_w, theta), point_w, np.zeros(3)))
             return r.distance + r.angle * 100.0
 
-        step = math.radians(1.0)  # one-degree steps over ±90°, then a golden-section search about the best
-        grid = np.linspace(-math.pi / 2, math.pi / 2, 181)
-        best = float(min(grid, key=lambda t: (err(float(t)), abs(float(t)))))
-        lo, hi = best - step, best + step
-        g = (math.sqrt(5.0) - 1.0) / 2.0
-        for _ in range(60):
-            a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-            if err(a) <= err(b):
-                hi = b
-            else:
-                lo = a
-        return (lo + hi) / 2.0
+        g0, g1, g2 = g(0.0), g(math.pi / 2), g(math.pi)
+        A0, A2 = (g0 + g2) / 2.0, (g0 - g2) / 2.0
+        A1 = g1 - A0
+        # |g|² = k + p1 sin θ + p2 cos θ + p3 cos 2θ + p4 sin 2θ
+        p1, p2 = 2.0 * float(A0 @ A1), 2.0 * float(A0 @ A2)
+        p3, p4 = (float(A2 @ A2) - float(A1 @ A1)) / 2.0, float(A1 @ A2)
+        candidates = [0.0, -math.pi / 2, math.pi / 2]
+        coefficients = [p4 + 1j * p3, (p1 + 1j * p2) / 2.0, 0.0, (p1 - 1j * p2) / 2.0, p4 - 1j * p3]
+        if max(abs(p1), abs(p2), abs(p3), abs(p4)) > 1e-300:
+            for z in np.roots(coefficients):
+                theta = math.atan2(z.imag, z.real)
+                for _ in range(3):  # Newton on the derivative, to the last digits
+                    s1, c1, s2, c2 = math.sin(theta), math.cos(theta), math.sin(2 * theta), math.cos(2 * theta)
+                    d1 = p1 * c1 - p2 * s1 - 2.0 * p3 * s2 + 2.0 * p4 * c2
+                    d2 = -p1 * s1 - p2 * c1 - 4.0 * p3 * c2 - 4.0 * p4 * s2
+                    if d2 == 0.0:
+                        break
+                    theta -= d1 / d2
+                theta = math.remainder(theta, 2.0 * math.pi)
+                if abs(theta) <= math.pi / 2:
+                    candidates.append(theta)
+        scored = [(err(t), abs(t), t) for t in candidates]
+        best = min(e for e, _, _ in scored)
+        return min((a, t) for e, a, t in scored if e <= best + 1e-9)[1]
 
     def i_SupprimerC(self, ins: ast.SupprimerC) -> list:
         kw = self._kw(ins)

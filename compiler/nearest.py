@@ -110,6 +110,9 @@ def _quat(R) -> tuple:
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
+quaternion = _quat  # for the other modules
+
+
 def _turn(q, d):
     """exp([d]×) applied before the rotation of q: the quaternion of exp([d]×) R(q)."""
     t = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])

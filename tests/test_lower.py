@@ -503,3 +503,30 @@ def test_the_tantque_bound_comes_from_the_world_or_the_command_line(tmp_path):
         write(tmp_path, bad + "\n" + WORLD, program)
         r = compile_program(path, target="ir")
         assert [d.code for d in r.diagnostics] == ["E601"], r.diagnostics
+
+
+# -- the imposed rotation's angle (SUIVANT (rotation ...)): a closed form -----------------------------
+
+def test_the_imposed_rotation_angle_is_exact_and_cheap(monkeypatch):
+    # an edge through P turned about the x axis through P until it lies on the floor z = 0: the angle is
+    # atan(-d_z / d_y), found from a handful of residual evaluations (a scan and a golden-section search
+    # took ~300 before)
+    from lmobj.compiler import lower as L
+    from lmobj.compiler.geometry import Pose
+    from lmobj.compiler.solve import Geo, Rel
+    p = np.array([10.0, 20.0, 0.0])
+    for d in (np.array([0.3, 0.9, -0.05]), np.array([0.0, 1.0, 0.6]), np.array([0.2, -1.0, -0.3])):
+        d = d / np.linalg.norm(d)
+        rel = Rel(Geo("a", "line", False, "mover", p, d), Geo("b", "plane", True, "fixed", np.zeros(3),
+                                                              np.array([0.0, 0, 1])), "(a SUR b)")
+        calls = []
+        residual = L.relation_residual
+
+        def counting(*args, **kw):
+            calls.append(1)
+            return residual(*args, **kw)
+        monkeypatch.setattr(L, "relation_residual", counting)
+        got = L._Lowerer._rotation_angle(None, rel, Pose.identity(), Pose.identity(), np.array([1.0, 0, 0]), p)
+        monkeypatch.setattr(L, "relation_residual", residual)
+        assert got == pytest.approx(math.atan(-d[2] / d[1]), abs=1e-12)
+        assert len(calls) <= 12, len(calls)
