@@ -608,7 +608,8 @@ class _Checker:
             return
         key = tuple((id(m), id(f)) for m, f, _ in pairs)
         if key not in self._solved:
-            from .solve import Rel, geo, solve
+            from .situations import geo
+            from .solve import Rel, solve
             rels = [Rel(geo(m, "mover", self._start_pose(m)), geo(f, "fixed", self._start_pose(f)),
                         rel.span.text, rel.span) for m, f, rel in pairs]
             self._solved[key] = solve(rels)

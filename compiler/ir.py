@@ -98,6 +98,9 @@ class EntityRef:
     point: np.ndarray  # a frame's origin
     direction: np.ndarray | None
     quaternion: np.ndarray | None = None  # a frame's orientation (w, x, y, z)
+    segment: np.ndarray | None = None  # (2, 3) an edge's end points
+    polygon: np.ndarray | None = None  # (k, 3) a face's extent
+    disk_radius: float | None = None  # a circular face's extent, centred on ``point``
 
 
 @dataclass(frozen=True, eq=False)

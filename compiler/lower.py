@@ -30,7 +30,8 @@ from .geometry import Pose, axis_angle_to_matrix, concat, normalize
 from .kinematics import initial_configuration, tool_pose
 from .model import Model
 from .nearest import Rows, quaternion
-from .solve import Motion, Rel, Solution, geo, relation_residual, solve
+from .situations import entity_ref, geo
+from .solve import Motion, Rel, Solution, relation_residual, solve
 from .world import Config, Entity, Feature, Frame, Solid
 
 FORCE = 15.0  # N: contact threshold (the thesis's values, §4.3.1 examples)
@@ -53,17 +54,6 @@ class _Unknown(Exception):
 def lower(typed: TypedProgram, diags: Diagnostics, *, max_iterations: int | None = None) -> ir.Program:
     """``max_iterations``: the bound of every TANTQUE (default: the world's TANTQUE-MAX, 100)."""
     return _Lowerer(typed, diags, max_iterations).run()
-
-
-def entity_ref(e: Entity) -> ir.EntityRef:
-    if isinstance(e, Frame):
-        return ir.EntityRef(e.qualified, e.solid.name if e.solid is not None else None, "frame", False, e.pose.t,
-                            None, e.pose.quaternion())
-    kind = {"SOMMET": "point", "POINT": "point", "ARETE": "line", "DROITE": "line", "AXE": "axis", "FACE": "plane",
-            "PLAN": "plane", "VECTEUR": "vector"}[e.kind.value]
-    if isinstance(e, Feature):
-        return ir.EntityRef(e.qualified, e.solid.name if e.solid is not None else None, kind, e.real, e.point, e.vector)
-    return ir.EntityRef(e.qualified, e.solid.name if e.solid is not None else None, kind, False, np.zeros(3), e.value)
 
 
 class _Lowerer:

@@ -658,58 +658,7 @@ def global_(rels: list[Rel]) -> Solution:
     return _nearest(rels, "global")
 
 
-# == situations of a world =========================================================================
-
-_KINDS = {"SOMMET": "point", "POINT": "point", "ARETE": "line", "DROITE": "line", "AXE": "axis",
-          "FACE": "plane", "PLAN": "plane", "REPERE": "frame"}
-
-
-def geo(entity, side: str, owner2world: Pose) -> Geo:
-    """A world entity (a Feature or a Frame of :mod:`.world`) in world coordinates."""
-    kind = _KINDS[entity.kind.value]
-    if kind == "frame":
-        frame2world = Pose(owner2world.R @ entity.pose.R, owner2world.apply(entity.pose.t))
-        return Geo(entity.qualified, "frame", False, side, frame2world.t, rotation=frame2world.R)
-    return Geo(entity.qualified, kind, entity.real, side, owner2world.apply(entity.point),
-               None if entity.vector is None else owner2world.rotate(entity.vector),
-               None if entity.segment is None else owner2world.apply(entity.segment),
-               None if entity.polygon is None else owner2world.apply(entity.polygon),
-               entity.disk_radius)
-
-
-def relations_of(situation, world, mover: frozenset, poses: dict, diags) -> list[Rel] | None:
-    """The relations of an AST situation (a relation or a list of them) against ``world``, the mover
-    being the solids whose keys are ``mover``; ``poses`` maps a solid key (None: the world) to its pose.
-    Reports unknown names and relations without exactly one moving side; None if there were any."""
-    from . import ast
-    from .world import RELATABLE
-
-    relations = [situation] if isinstance(situation, ast.Relation) else list(situation.relations)
-    out = []
-    ok = True
-    for r in relations:
-        ents = [world.resolve(n, RELATABLE, diags, "a face, edge, vertex, plane, line, point, axis or frame")
-                for n in (r.left, r.right)]
-        if None in ents:
-            ok = False
-            continue
-        keys = [e.solid.path[0] if e.solid is not None else None for e in ents]
-        moving = [k in mover for k in keys]
-        if moving[0] == moving[1]:
-            what = "both move" if moving[0] else "neither moves"
-            diags.error("E201" if moving[0] else "E202", f"in `{r.span.text}`, {what} with the mover", r.span,
-                        help="one side of a relation belongs to the mover, the other to the rest of the world")
-            ok = False
-            continue
-        if (ents[0].kind.value == "REPERE") != (ents[1].kind.value == "REPERE"):
-            diags.error("E204", f"`{r.span.text}` relates a frame to something that is not a frame", r.span)
-            ok = False
-            continue
-        m, f = (0, 1) if moving[0] else (1, 0)
-        out.append(Rel(geo(ents[m], "mover", poses[keys[m]]), geo(ents[f], "fixed", poses[keys[f]]),
-                       r.span.text, r.span))
-    return out if ok else None
-
+# == the JSON of a solution =======================================================================
 
 def solution_json(sol: Solution, rels: list[Rel], mover: list[str]) -> dict:
     """The JSON form of a solution (`lmobj solve --json`, SPEC §7); keys are stable."""

@@ -18,7 +18,8 @@ from . import ast
 from .diagnostics import Diagnostic, Diagnostics, Label, Severity
 from .parse import parse_situation
 from .pipeline import load_world
-from .solve import Solution, relations_of, solution_json, solve
+from .situations import relations_of
+from .solve import Solution, solution_json, solve
 from .source import SourceFile, Span
 from .world import RELATABLE, Kind, Solid
 

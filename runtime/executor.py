@@ -205,23 +205,16 @@ class Executor:
         return bool(self.value(e))
 
     def rels(self, refs) -> list:
-        """The run-time model's relations (mover side first) of RelRefs."""
-        from lmobj.compiler.solve import Geo, Rel
+        """The run-time model's relations (mover side first) of RelRefs (compiler/situations.py, as the
+        compiler builds them)."""
+        from lmobj.compiler.situations import relations_of_refs
 
-        out = []
-        for r in refs:
-            geos = []
-            for ref, side in ((r.a, "mover"), (r.b, "fixed")):
-                owner = self.model.pose(ref.solid.lower()) if ref.solid else Pose.identity()
-                if owner is None:
-                    raise RunFailure(f"the pose of {ref.solid} is unknown", self.ctl.current)
-                rot = None
-                if ref.kind == "frame":
-                    rot = owner.R @ Pose.from_quaternion(ref.quaternion).R
-                geos.append(Geo(ref.name, ref.kind, ref.real, side, owner.apply(ref.point),
-                                None if ref.direction is None else owner.R @ ref.direction, rotation=rot))
-            out.append(Rel(geos[0], geos[1], r.text))
-        return out
+        def pose_of(solid):
+            owner = self.model.pose(solid.lower()) if solid else Pose.identity()
+            if owner is None:
+                raise RunFailure(f"the pose of {solid} is unknown", self.ctl.current)
+            return owner
+        return relations_of_refs(refs, pose_of)
 
     def verify(self, e: ir.EVerify) -> bool:
         from lmobj.compiler.solve import relation_residual

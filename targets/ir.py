@@ -80,6 +80,12 @@ def entity(e: ir.EntityRef) -> dict:
         out["direction"] = _v(e.direction)
     if e.quaternion is not None:
         out["quaternion"] = _v(e.quaternion)
+    if e.segment is not None:
+        out["segment"] = [_v(p) for p in e.segment]
+    if e.polygon is not None:
+        out["polygon"] = [_v(p) for p in e.polygon]
+    if e.disk_radius is not None:
+        out["disk_radius"] = float(e.disk_radius)
     return out
 
 
@@ -317,7 +323,18 @@ class _Reader:
             raise FormatError(f"unknown entity kind {kind!r}")
         return ir.EntityRef(str(e["name"]), None if e["solid"] is None else str(e["solid"]), kind, bool(e["real"]),
                             self.vec(e["point"]), None if e.get("direction") is None else self.vec(e["direction"]),
-                            None if e.get("quaternion") is None else self.vec(e["quaternion"], 4))
+                            None if e.get("quaternion") is None else self.vec(e["quaternion"], 4),
+                            segment=self.points(e.get("segment"), 2, 2),
+                            polygon=self.points(e.get("polygon"), 3, None),
+                            disk_radius=None if e.get("disk_radius") is None else self.num(e["disk_radius"]))
+
+    def points(self, ps, least: int, most: int | None):
+        """An (n, 3) array of points, least <= n <= most; None when absent."""
+        if ps is None:
+            return None
+        if not isinstance(ps, list) or len(ps) < least or (most is not None and len(ps) > most):
+            raise FormatError(f"expected {least}{'' if most == least else ' or more'} points, got {ps!r}")
+        return np.array([self.vec(p) for p in ps])
 
     def relation(self, r) -> ir.RelRef:
         return ir.RelRef(str(r["relation"]), self.entity(r["mover"]), self.entity(r["fixed"]))
