@@ -117,6 +117,8 @@ def run(count: int, seed: int) -> list[dict]:
                     "numpy LM": lm, "nearer": (None if n == 1 else R.no_farther_than_slsqp(rels, sol) if ours_ok else False)})
         if (i + 1) % 1000 == 0:
             print(f"... {i + 1}", file=sys.stderr)
+            if (i + 1) % 2000 == 0 and i + 1 < count:
+                report(out, i + 1, seed, file=sys.stderr)
     return out
 
 
@@ -128,13 +130,13 @@ def _p99(xs):
     return xs[min(len(xs) - 1, int(math.ceil(0.99 * len(xs))) - 1)]
 
 
-def table(rows: list[dict], key: str, title: str) -> None:
+def table(rows: list[dict], key: str, title: str, file=None) -> None:
     groups = defaultdict(list)
     for r in rows:
         groups[r[key]].append(r)
     print(f"| {title} | situations | " + " | ".join(f"{m}: solved, median (µs), p99 (µs)" for m in METHODS) +
-          " | least_squares / ours | SLSQP / ours | ours no farther than SLSQP |")
-    print("|---:|---:|" + "---|" * len(METHODS) + "---:|---:|---:|")
+          " | least_squares / ours | SLSQP / ours | ours no farther than SLSQP |", file=file)
+    print("|---:|---:|" + "---|" * len(METHODS) + "---:|---:|---:|", file=file)
     for g in sorted(groups):
         rs = groups[g]
         cells = []
@@ -146,7 +148,7 @@ def table(rows: list[dict], key: str, title: str) -> None:
         near = [r["nearer"] for r in rs if r["nearer"] is not None]
         print(f"| {g} | {len(rs)} | " + " | ".join(cells) +
               f" | {med['least_squares'] / med['ours']:.1f} | {med['SLSQP'] / med['ours']:.1f} | "
-              f"{f'{sum(near)}/{len(near)}' if near else '—'} |")
+              f"{f'{sum(near)}/{len(near)}' if near else '—'} |", file=file)
 
 
 def main() -> None:
@@ -154,17 +156,20 @@ def main() -> None:
     ap.add_argument("--situations", type=int, default=10_000)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    rows = run(args.situations, args.seed)
-    print(f"{args.situations:,} situations, seed {args.seed}\n")
-    table(rows, "n", "relations")
-    print()
-    table(rows, "dof", "dof left")
-    print()
+    report(run(args.situations, args.seed), args.situations, args.seed)
+
+
+def report(rows: list[dict], count: int, seed: int, file=None) -> None:
+    print(f"{count:,} situations, seed {seed}\n", file=file)
+    table(rows, "n", "relations", file=file)
+    print(file=file)
+    table(rows, "dof", "dof left", file=file)
+    print(file=file)
     every = [r["ours"][0] * 1e6 for r in rows]
     near = [r["nearer"] for r in rows if r["nearer"] is not None]
     print(f"ours: solved {sum(r['ours'][1] for r in rows) / len(rows):.2%}, median {statistics.median(every):,.0f} µs, "
           f"p99 {_p99(every):,.0f} µs (p99 / median {_p99(every) / statistics.median(every):.1f}); "
-          f"no farther than SLSQP in {sum(near)} of {len(near)} situations SLSQP solves")
+          f"no farther than SLSQP in {sum(near)} of {len(near)} situations of 2-4 relations SLSQP solves", file=file)
 
 
 if __name__ == "__main__":
