@@ -300,3 +300,32 @@ def test_the_nearest_solution_is_never_farther_than_slsqps(seed, kinds):
 @given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=2, max_size=4))
 def test_the_nearest_solution_is_never_farther_than_slsqps_many(seed, kinds):
     _no_farther_than_slsqp(seed, kinds)
+
+
+# Known: the local solve stops at the first solution set it reaches, whose smallest rotation need not be the
+# smallest of all. benchmarks/solver.py (seed 0, 1,000 situations) found these five, where SLSQP's rotation
+# is smaller (0.33 rad against 1.82 for the first); trying each relation's own solution as a start as well
+# fixes two of them at 3-10x the time. Strict: the marker must go when they pass.
+FARTHER_THAN_SLSQP = [261, 431, 494, 567, 796]
+
+
+def _benchmark_situation(index: int):
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        consistent(rng, ["plane-plane", "point-plane"])
+    for i in range(index + 1):
+        n = int(rng.integers(1, 5))
+        kinds = [str(k) for k in rng.choice(KINDS, size=n)]
+        rels, _, _ = consistent(rng, kinds)
+    return rels
+
+
+@pytest.mark.xfail(strict=True, reason="the local solve's first solution set is not always the nearest (issue 12)")
+@pytest.mark.parametrize("index", FARTHER_THAN_SLSQP)
+def test_known_situations_where_slsqp_finds_a_smaller_rotation(index):
+    pytest.importorskip("scipy")
+    from reference_solvers import no_farther_than_slsqp
+    rels = _benchmark_situation(index)
+    sol = solve(rels)
+    assert sol.ok
+    assert no_farther_than_slsqp(rels, sol) is not False
