@@ -35,7 +35,6 @@ import math
 import statistics
 import sys
 import time
-import warnings
 from collections import defaultdict
 from pathlib import Path
 

@@ -4,7 +4,6 @@ relations, so that a situation solved at run time on the nominal model gives the
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from conftest import EXAMPLES
 from lmobj.compiler import situations as S
