@@ -65,7 +65,7 @@ def jobs_ratio(program: Path, trials: int, repeat: int, uncertainty: str) -> Non
                       f"{load()})", flush=True)
     print(f"load average after: {load()}")
     m1, m2 = statistics.median(walls[1]), statistics.median(walls[2])
-    print(f"\n| command | median wall (s) | median CPU, user + system (s) | runs |\n|---|---:|---:|---:|")
+    print("\n| command | median wall (s) | median CPU, user + system (s) | runs |\n|---|---:|---:|---:|")
     for jobs, m in ((1, m1), (2, m2)):
         print(f"| lmobj run {program.relative_to(ROOT)} --trials {trials} --uncertainty {uncertainty} --jobs {jobs} "
               f"| {m:.2f} | {statistics.median(cpus[jobs]):.2f} | {len(walls[jobs])} |")

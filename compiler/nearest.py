@@ -255,9 +255,9 @@ def _layout():
     for i in range(3):
         T0[9 + i, 6, 9 + i] = 1.0  # a · v
         T0[9 + i, 3 + i, 12] = 1.0  # J_v = a ...
-        for l in range(3):
-            T0[13 + l, 6, 13 + 12 * i + l] = -1.0  # − v_i R_il m_l
-            T0[13 + l, 3 + i, 3 * i + l] = -1.0  # ... − R m
+        for m in range(3):
+            T0[13 + m, 6, 13 + 12 * i + m] = -1.0  # − v_i R_im m_m
+            T0[13 + m, 3 + i, 3 * i + m] = -1.0  # ... − R m
     T0[12, 6, 12] = 1.0  # k
     # J_δ: ⟨[e_k]×ᵀ X, R⟩, whose rows are (0, X₃, −X₂), (−X₃, 0, X₁), (X₂, −X₁, 0)
     for k, parts in enumerate((((1, 2, 1.0), (2, 1, -1.0)), ((0, 2, -1.0), (2, 0, 1.0)), ((0, 1, 1.0), (1, 0, -1.0)))):
@@ -267,8 +267,8 @@ def _layout():
     # ... and of −v·(R m): v × (R m), on the features v_p R_il
     for k, parts in enumerate((((1, 2, 1.0), (2, 1, -1.0)), ((2, 0, 1.0), (0, 2, -1.0)), ((0, 1, 1.0), (1, 0, -1.0)))):
         for p, i, sign in parts:
-            for l in range(3):
-                T1[13 + l, k, 13 + 9 * p + 3 * i + l] = sign
+            for m in range(3):
+                T1[13 + m, k, 13 + 9 * p + 3 * i + m] = sign
     T0, T1 = T0.reshape(16, 280), T1.reshape(16, 280)
     src, dst = np.nonzero((T0 != 0) | (T1 != 0))
     return src, dst, T0[src, dst], T1[src, dst]

@@ -126,7 +126,7 @@ def bullet_camera(eye, target) -> dict:
 def program_features(loaded) -> set[str]:
     """The features a loaded program names: the IR's relations, or those quoted in an LM program."""
     if getattr(loaded, "ir", None) is not None:
-        from .record import feature_names
+        from lmobj.compiler.ir import feature_names
 
         return feature_names(loaded.ir)
     lm = getattr(loaded, "lm", None)

@@ -522,7 +522,7 @@ def test_the_imposed_rotation_angle_is_exact_and_cheap(monkeypatch):
         calls = []
         residual = L.relation_residual
 
-        def counting(*args, **kw):
+        def counting(*args, calls=calls, residual=residual, **kw):
             calls.append(1)
             return residual(*args, **kw)
         monkeypatch.setattr(L, "relation_residual", counting)

@@ -1,6 +1,6 @@
 """Property tests of the solver on random worlds (hypothesis drives seeded numpy generators).
 
-- single relations match the thesis's rule for one relation (§3.5.1), computed here independently (other formulas: quaternions
+- single relations match docs/solver.md's rule for one relation, computed here independently (other formulas: quaternions
   from two vectors, least-squares intersections);
 - random situations of 1–4 relations, consistent by construction around a random ground truth, are
   solved with every residual ≤ 1e-9; solving again from the result is the identity; results are
@@ -62,7 +62,7 @@ def random_geo(rng, shape: str, side: str, real: bool) -> Geo:
     return Geo("f", "plane", real, side, p, n, polygon=poly)
 
 
-# -- the rule for one relation (thesis §3.5), written again -------------------------------------------------------------------
+# -- the rule for one relation (docs/solver.md), written again -------------------------------------------------------------
 
 def quat_rotation(a, b) -> np.ndarray:
     """The smallest rotation from unit a to unit b, from the quaternion (1 + a·b, a × b)."""
@@ -74,7 +74,7 @@ def quat_rotation(a, b) -> np.ndarray:
 
 
 def spec_rule(a: Geo, b: Geo, oriented: bool, faces: bool):
-    """(R, C, t) of the rule for one relation for `a` on the mover and `b` fixed; None when the case is degenerate."""
+    """(R, C, t) of docs/solver.md's rule for `a` on the mover and `b` fixed; None when the case is degenerate."""
     kind = f"{a.shape}-{b.shape}"
     mirror = {"line-point", "plane-point", "plane-line"}
     if kind in mirror:
@@ -313,7 +313,7 @@ def _benchmark_situation(index: int):
     rng = np.random.default_rng(0)
     for _ in range(20):
         consistent(rng, ["plane-plane", "point-plane"])
-    for i in range(index + 1):
+    for _ in range(index + 1):
         n = int(rng.integers(1, 5))
         kinds = [str(k) for k in rng.choice(KINDS, size=n)]
         rels, _, _ = consistent(rng, kinds)
