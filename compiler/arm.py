@@ -27,6 +27,8 @@ from functools import lru_cache
 import numpy as np
 
 from .geometry import Pose, concat
+from .diagnostics import Diagnostic, LanguageError, Severity
+from .robot import RobotError
 
 CART_STEP_MM = 5.0
 CART_STEP_DEG = 3.0
@@ -47,7 +49,10 @@ class Unreachable(Exception):
 def _pin_model(urdf: str):
     import pinocchio as pin
 
-    return pin.buildModelFromUrdf(urdf)
+    try:
+        return pin.buildModelFromUrdf(urdf)
+    except (ValueError, RuntimeError) as e:  # what Pinocchio's URDF parser raises on a file it refuses
+        raise RobotError(f"cannot build the kinematics of URDF `{urdf}`: {e}") from None
 
 
 class Arm:
@@ -56,7 +61,10 @@ class Arm:
 
         self.pin = pin
         desc = robot.description
-        self.model = _pin_model(desc.urdf)
+        try:
+            self.model = _pin_model(desc.urdf)
+        except RobotError as e:
+            raise LanguageError(Diagnostic(Severity.ERROR, "E403", str(e), robot.urdf_span or robot.span)) from None
         self.data = self.model.createData()
         self.frame = self.model.getFrameId(desc.tool_link)
         self.idx_q = [self.model.joints[self.model.getJointId(j.name)].idx_q for j in desc.arm_joints]

@@ -48,6 +48,15 @@ class Pose:
     def quaternion(self) -> np.ndarray:
         return matrix_to_quaternion(self.R)
 
+    def orthonormalized(self) -> Pose:
+        """The same pose with ``R`` the rotation nearest to it (SVD): rounding errors of a long chain of
+        compositions would otherwise compound (a rotation solved from a drifted one doubles its drift)."""
+        U, _, Vt = np.linalg.svd(self.R)
+        R = U @ Vt
+        if np.linalg.det(R) < 0:  # pragma: no cover - only for a matrix far from any rotation
+            R = U @ np.diag([1.0, 1.0, -1.0]) @ Vt
+        return Pose(R, self.t)
+
     def inverse(self) -> Pose:
         return Pose(self.R.T, -self.R.T @ self.t)
 
@@ -207,7 +216,7 @@ def plane_plane_line(p1, n1, p2, n2, *, eps: float = 1e-12):
     # Nearest point to p1 on both planes: p1 + a n1 + b n2 with the two plane equations.
     c = float(np.dot(n1, n2))
     h1, h2 = 0.0, float(np.dot(n2, p2 - p1))
-    det = 1.0 - c * c
+    det = nd * nd  # 1 - c² for unit normals, without its cancellation (nearly parallel planes)
     a = (h1 - c * h2) / det
     b = (h2 - c * h1) / det
     return p1 + a * n1 + b * n2, d

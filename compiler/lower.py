@@ -25,10 +25,11 @@ import numpy as np
 
 from . import ast, contact, ir
 from .check import TypedProgram
-from .diagnostics import Diagnostics, Label
+from .diagnostics import Diagnostic, Diagnostics, Label, LanguageError, Severity
 from .geometry import Pose, axis_angle_to_matrix, concat, normalize
 from .kinematics import initial_configuration, tool_pose
-from .model import Model
+from .limits import MAX_MAGNITUDE, MIN_DIRECTION, in_range, range_message
+from .model import Model, pose_fingerprint
 from .solve import Motion, Rel, Solution, geo, relation_residual, solve
 from .world import Config, Entity, Feature, Frame, Solid
 
@@ -82,6 +83,8 @@ class _Lowerer:
         tool0 = tool_pose(self.robot, self.q0)
         self.model = Model(self.tool_key, names, {s.path[0]: s.pose for s in self.solids}, tool0)
         self.hint = tool0  # the last known tool pose, to solve from when the pose is unknown
+        self._silent = False  # inside the silent runs of a loop body (its fixpoint)
+        self._silent_loops: dict = {}  # (loop, model, hint) -> (model, hint) after a silent run of a loop
         self.start = ((self.tool_name, tool0, False),) + tuple((s.name, s.pose, s.is_fixed) for s in self.solids)
 
     # == the program ===============================================================================
@@ -118,6 +121,14 @@ class _Lowerer:
     def instruction(self, ins) -> list:
         try:
             return getattr(self, "i_" + type(ins).__name__)(ins)
+        except LanguageError as e:
+            self.diags.items.append(e.diagnostic)
+            return []
+        except RecursionError:  # the innermost instruction whose nesting exhausts the stack
+            self.diags.error("E017", f"{ast.KEYWORDS.get(type(ins), 'this instruction')} is nested too deeply to "
+                             "lower", ins.span, help="split deeply nested expressions and loops, e.g. into "
+                                                     "assignments")
+            return []
         except _NotConstant as e:
             self.diags.error("E904", "a value known before the program runs is needed here", e.expr.span,
                              help="sensor readings and variables are known only at run time; CORRIGER takes "
@@ -347,21 +358,32 @@ class _Lowerer:
             return (tool_pose(self.robot, self._config(item.name).values),)
         if isinstance(sit, ast.JointCoords):
             return (tool_pose(self.robot, tuple(v.value for v in sit.values)),)
-        sol = solve(self._rels(sit))
-        return (concat(self.model.tool, sol.motion.pose()),)
+        tool = self.model.tool or self.hint  # after a guarded move: from the last known pose, as the target
+        if isinstance(sit, ast.FrameTransform):
+            motion = self._frame_motion(sit, tool)
+            if motion is None:
+                raise _error("E903", "this VIA point needs the pose of its frame before the program runs",
+                             sit.span)
+            return (concat(tool, motion),)
+        try:
+            rels = self._rels(sit, hint=True)
+        except _Unknown:
+            raise _error("E903", "this VIA point needs poses known before the program runs; they are known "
+                         "only at run time here", sit.span,
+                         help="pass through joint configurations (CONFIG) or frames of solids whose poses the "
+                              "program knows") from None
+        sol = solve(rels)
+        if not sol.ok:
+            raise _error("E801", "no motion satisfies every relation of this VIA situation", sit.span)
+        return (concat(tool, sol.motion.pose()),)
 
     def _frame_transform(self, sit: ast.FrameTransform, kw, speed, mode, garde_sit) -> ir.Node:
         """(repère transformation): the frame, on the mover, moves by the transformation expressed in it
         (§3.2: LIER repère A ROBOT; DEPLACER repère DE transformation)."""
         frame: Frame = self._entity(sit.frame)
         T = self._transform(sit.transform)
-        owner = self._owner(frame)
-        rel = Pose.identity() if owner == self.tool_key else self.model.attached.get(owner)
-        frame_in_tool = None if rel is None else concat(frame.pose, rel)
-        motion = None
-        if self.model.tool is not None and frame_in_tool is not None:
-            frame2world = concat(frame_in_tool, self.model.tool)
-            motion = concat(concat(frame2world.inverse(), T), frame2world)
+        frame_in_tool = self._frame_in_tool(frame)
+        motion = self._frame_motion(sit, self.model.tool)
         view = concat(self.model.tool, motion) if motion is not None else self.hint
         guards = self._guards(garde_sit, view) if garde_sit is not None else ()
         self.model.move(motion)
@@ -369,16 +391,33 @@ class _Lowerer:
                             speed=speed, guards=guards, mover=self._mover_names(),
                             solved=ir.Solved(motion, "transform"), model_after=self._model_after(), **kw)
 
+    def _frame_in_tool(self, frame: Frame) -> Pose | None:
+        owner = self._owner(frame)
+        rel = Pose.identity() if owner == self.tool_key else self.model.attached.get(owner)
+        return None if rel is None else concat(frame.pose, rel)
+
+    def _frame_motion(self, sit: ast.FrameTransform, tool: Pose | None) -> Pose | None:
+        """The world motion of the mover that moves ``sit``'s frame by its transformation, the tool at
+        ``tool`` (None: not known before the program runs)."""
+        frame_in_tool = self._frame_in_tool(self._entity(sit.frame))
+        if tool is None or frame_in_tool is None:
+            return None
+        frame2world = concat(frame_in_tool, tool)
+        return concat(concat(frame2world.inverse(), self._transform(sit.transform)), frame2world)
+
     def _transform(self, t: ast.Transform) -> Pose:
         """A constant transformation (the checker typed it; world vectors are in the world frame)."""
         if isinstance(t, ast.Translat):
-            return Pose.from_translation(normalize(self._const_vector(t.vector)) * self._const(t.distance))
+            return Pose.from_translation(self._direction(t.vector, "the direction") * self._const(t.distance))
         if isinstance(t, ast.Rot):
-            return Pose(axis_angle_to_matrix(self._const_vector(t.vector), math.radians(self._const(t.angle))),
-                        np.zeros(3))
+            return Pose(axis_angle_to_matrix(self._direction(t.vector, "the rotation axis"),
+                                             math.radians(self._const(t.angle))), np.zeros(3))
         if isinstance(t, ast.Trsf):
-            return Pose.from_quaternion(np.array([self._const(q) for q in t.quaternion]),
-                                        self._const_vector(t.translation))
+            q = np.array([self._const(c) for c in t.quaternion])
+            if float(np.linalg.norm(q)) <= MIN_DIRECTION:
+                raise _error("E507", "the quaternion is zero", t.quaternion[0].span.to(t.quaternion[-1].span),
+                             help="a rotation quaternion is (w x y z) with w² + x² + y² + z² = 1, e.g. (1 0 0 0)")
+            return Pose.from_quaternion(q, self._const_vector(t.translation))
         out = Pose.identity()
         for item in t.items:
             out = concat(self._transform(item), out)
@@ -388,7 +427,7 @@ class _Lowerer:
         v = ir.constant(self.expr(e))
         if v is None or isinstance(v, np.ndarray):
             raise _NotConstant(e)
-        return float(v)
+        return _in_range(float(v), e)
 
     def _const_vector(self, e: ast.Expr) -> np.ndarray:
         x = self.expr(e)
@@ -397,7 +436,27 @@ class _Lowerer:
             return np.asarray(x.entity.direction, float)
         if v is None or not isinstance(v, np.ndarray):
             raise _NotConstant(e)
-        return v
+        return _in_range(v, e)
+
+    def _direction(self, e: ast.Expr, what: str) -> np.ndarray:
+        """A constant direction, as a unit vector (E507 for the zero vector)."""
+        v = self._const_vector(e)
+        n = float(np.linalg.norm(v))
+        if n <= MIN_DIRECTION:
+            raise _error("E507", f"{what} is the zero vector", e.span, help="give a direction, e.g. (0 0 1)")
+        return v / n
+
+    def _check_constant(self, e: ast.Expr | None, what: str | None = None) -> None:
+        """When ``e`` is known before the program runs: E508 if it is out of range and, for a direction
+        (``what``), E507 if it is the zero vector. Run-time expressions are the run's to check."""
+        if e is None:
+            return
+        v = ir.constant(self.expr(e))
+        if v is None:
+            return
+        _in_range(v, e)
+        if what is not None and isinstance(v, np.ndarray) and float(np.linalg.norm(v)) <= MIN_DIRECTION:
+            raise _error("E507", f"{what} is the zero vector", e.span, help="give a direction, e.g. (0 0 1)")
 
     def _inconsistent(self, sol: Solution, sit, ins) -> None:
         bad = [r for r in sol.residuals if not r.ok]
@@ -592,15 +651,13 @@ class _Lowerer:
         if ins.suivant is not None:
             d = ins.suivant.direction
             if not ast.is_rotation(d):
+                self._check_constant(d.vector, "the direction")
                 v = normalize(self._in_tool(d.vector, tool1))
                 travel = self._travel(rel, tool0, tool1, v) if direct else 2.0 * self.inc_mm
                 return self._snapped(v, travel), None
-            if isinstance(d, ast.DirAxis):
-                point, vector = d.point, d.vector
-            elif isinstance(d.axis, ast.MakeAxe):
-                point, vector = d.axis.point, d.axis.vector
-            else:
-                point, vector = d.axis, d.axis  # a named axis: its point and its direction
+            point, vector = _axis_parts(d)
+            self._check_constant(vector, "the rotation axis")
+            self._check_constant(point)
             axis = normalize(self._in_tool(vector, tool1))
             return self._principal_seek(rel, tool1), (axis, self._in_tool(point, tool1, point=True))
         return self._principal_seek(rel, tool1), None
@@ -830,10 +887,10 @@ class _Lowerer:
         kw = self._kw(ins)
         d = ins.suivant.direction
         rotation = ast.is_rotation(d)
-        if rotation:
-            point, vector = (d.point, d.vector) if isinstance(d, ast.DirAxis) else (d.axis.point, d.axis.vector)
-        else:
-            point, vector = None, d.vector
+        point, vector = _axis_parts(d) if rotation else (None, d.vector)
+        self._check_constant(vector, "the rotation axis" if rotation else "the direction")
+        self._check_constant(point)
+        self._check_constant(ins.amplitude.value)
         tool = self.model.tool
         direction = self._runtime_or_tool(vector, tool)
         where = self._runtime_or_tool(point, tool, point=True) if point is not None else None
@@ -866,7 +923,14 @@ class _Lowerer:
                            model_after=self._model_after() if motion is not None else None, **kw)]
 
     def _runtime_or_tool(self, e: ast.Expr, tool: Pose | None, *, point: bool = False) -> ir.Expr:
-        """``e`` as a tool-frame constant when it can be computed now, else as a run-time expression."""
+        """``e`` as a tool-frame constant when it can be computed now, else as a run-time expression (a
+        named entity's point is always a constant: from the last known pose if need be)."""
+        if point and isinstance(e, ast.Var) and e.name.key not in self.typed.variables:
+            try:
+                return _vec(self._in_tool(e, tool or self.hint, point=True))
+            except _Unknown:
+                raise _error("E903", f"the point of `{e.name.text}` is needed before the program runs; its "
+                             "pose is known only at run time here", e.span) from None
         if tool is not None:
             try:
                 return _vec(self._in_tool(e, tool, point=point))
@@ -916,8 +980,22 @@ class _Lowerer:
         return [ir.Assign(var=ins.target.key, value=self.expr(ins.value), **self._kw(ins))]
 
     def i_TantQue(self, ins: ast.TantQue) -> list:
+        """The model at the loop head is a fixpoint of "run the body once more", computed by silent runs
+        of the body; the body is then lowered once from it. A loop met inside another's silent run does
+        not iterate to its own fixpoint: one silent run of its body, joined with its entry, stands for
+        it (the outer iteration runs it again until nothing changes). So each loop runs its body a
+        bounded number of times per run of the loop around it, not that many times per level."""
         entry = self.model.copy()
-        for _ in range(16):  # the model at the loop head: a fixpoint of "run the body once more"
+        if self._silent:  # memoised: the fixpoint runs around it meet the same states again and again
+            # (the last known pose matters only while the pose is unknown)
+            key = (id(ins), entry.fingerprint(), pose_fingerprint(self.hint) if entry.tool is None else None)
+            known = self._silent_loops.get(key)
+            if known is None:
+                self.block(ins.body)
+                known = self._silent_loops[key] = (entry.join(self.model), self.hint)
+            self.model, self.hint = known[0].copy(), known[1]
+            return []
+        for _ in range(16):
             self.model = entry.copy()
             with _quiet(self):
                 self.block(ins.body)
@@ -999,6 +1077,28 @@ class _Lowerer:
         return ir.EVerify(self._relrefs(sit), self.inc_mm, math.radians(self.inc_deg))
 
 
+def _axis_parts(d) -> tuple[ast.Expr, ast.Expr]:
+    """(point, direction) of a rotation's axis: ``((P) (V))``, ``(MAKE-AXE :PT p :VECT v)``, or a named
+    axis, edge or line, which is both (:meth:`_Lowerer._in_tool` takes its point or its direction)."""
+    if isinstance(d, ast.DirAxis):
+        return d.point, d.vector
+    if isinstance(d.axis, ast.MakeAxe):
+        return d.axis.point, d.axis.vector
+    return d.axis, d.axis
+
+
+def _error(code: str, message: str, span, **kw) -> LanguageError:
+    return LanguageError(Diagnostic(Severity.ERROR, code, message, span, help=kw.get("help")))
+
+
+def _in_range(v, e: ast.Expr):
+    """``v``, the value of ``e``, when finite and at most MAX_MAGNITUDE (else E508 at ``e``)."""
+    if not in_range(v):
+        raise _error("E508", range_message(v), e.span,
+                     help=f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude, computed ones too")
+    return v
+
+
 def _vec(v) -> ir.EVec:
     return ir.EVec(*(ir.ENum(float(c)) for c in np.asarray(v, float)))
 
@@ -1016,10 +1116,10 @@ class _quiet:
         self.lowerer = lowerer
 
     def __enter__(self):
-        self.saved = self.lowerer.diags
-        self.lowerer.diags = Diagnostics()
+        self.saved = self.lowerer.diags, self.lowerer._silent
+        self.lowerer.diags, self.lowerer._silent = Diagnostics(), True
 
     def __exit__(self, *exc):
-        self.lowerer.diags = self.saved
+        self.lowerer.diags, self.lowerer._silent = self.saved
         return False
 

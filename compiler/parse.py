@@ -15,7 +15,6 @@ first syntax error is reported.
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 import threading
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ from . import ast
 from .diagnostics import Diagnostics, Label
 from .names import did_you_mean, fold_accents
 from .source import SourceFile, Span
+from .limits import MAX_MAGNITUDE, in_range
 
 
 
@@ -421,8 +421,9 @@ class _Builder(Transformer):
     def _number(self, tok: Token) -> ast.Number:
         value = float(tok)
         span = self._tspan(tok)
-        if not math.isfinite(value):
-            self.diags.error("E012", f"number `{tok}` is too large", span)
+        if not in_range(value):
+            self.diags.error("E012", f"number `{tok}` is out of range", span,
+                             notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
             value = 0.0
         return ast.Number(value, str(tok), span=span)
 

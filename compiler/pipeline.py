@@ -31,7 +31,7 @@ from pathlib import Path
 
 from . import ast
 from .check import TypedProgram, check
-from .diagnostics import Diagnostic, Diagnostics, Severity
+from .diagnostics import Diagnostic, Diagnostics, LanguageError, Severity
 from .files import is_stdio
 from .parse import parse_program, parse_world
 from .source import SourceFile, Span
@@ -251,8 +251,13 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
             diags.extend(load_target(target).emit(result.ir, out, emit_src=emit_src, out_dir=out_dir))
             if not diags.has_errors:
                 result.output = out.getvalue()
+    except LanguageError as e:  # a user error found first here (the robot's URDF read for its kinematics)
+        diags.items.append(e.diagnostic)
     except RecursionError:
-        diags.error("E017", f"the input is nested too deeply ({stage})", None)
+        text = result.program.source
+        diags.error("E017", f"the input is nested too deeply ({stage})",
+                    Span(text, 0, min(1, len(text.text))) if text is not None else None,
+                    help="split deeply nested expressions and loops")
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, stage)
     result.diagnostics = diags.sorted()

@@ -25,7 +25,7 @@ from pathlib import Path
 
 BUILTIN_ROBOTS = {"lmobj-arm6": ("lmobj_arm6.urdf", "tool0")}
 DEFAULT_URDF = "builtin:lmobj-arm6"
-_CACHE_FORMAT = 1
+_CACHE_FORMAT = 2  # 2: limits are checked finite
 
 
 class RobotError(Exception):
@@ -120,9 +120,28 @@ def _write_cache(path: Path, obj: dict) -> None:
         pass  # a cache that cannot be written only costs time
 
 
+def _limit(value, what: str, joint: str, path: Path) -> float | None:
+    """A joint limit as a finite float (None when the URDF gives none); RobotError when it is not a number."""
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise RobotError(f"joint `{joint}` of `{path}` has a {what} that is not a number: {value!r}") from None
+    if not math.isfinite(v):
+        raise RobotError(f"joint `{joint}` of `{path}` has a {what} that is not finite ({v})")
+    return v
+
+
 def _describe_with_yourdfpy(path: Path, tool_link: str | None) -> RobotDescription:
+    import xml.etree.ElementTree as ET
+
     import yourdfpy
 
+    try:  # yourdfpy's parser recovers from broken XML: a truncated file would lose links silently
+        ET.parse(str(path))
+    except ET.ParseError as e:
+        raise RobotError(f"URDF `{path}` is not well-formed XML ({e})") from None
     try:
         urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, build_collision_scene_graph=False,
                                   load_meshes=False, load_collision_meshes=False)
@@ -159,17 +178,23 @@ def _describe_with_yourdfpy(path: Path, tool_link: str | None) -> RobotDescripti
             raise RobotError(f"joint `{j.name}` of `{path}` is of type {j.type}; only revolute, continuous "
                              "and prismatic joints are supported")
         limit = j.limit
-        if j.type == "continuous" or limit is None or limit.lower is None or limit.upper is None:
+        lo = _limit(limit.lower, "lower limit", j.name, path) if limit is not None else None
+        hi = _limit(limit.upper, "upper limit", j.name, path) if limit is not None else None
+        velocity = _limit(limit.velocity, "velocity limit", j.name, path) if limit is not None else None
+        effort = _limit(limit.effort, "effort limit", j.name, path) if limit is not None else None
+        if j.type == "continuous" or lo is None or hi is None:
             lower, upper = -math.inf, math.inf
         else:
-            lower, upper = float(limit.lower), float(limit.upper)
+            lower, upper = lo, hi
+            if lower > upper:
+                raise RobotError(f"joint `{j.name}` of `{path}` has a lower limit above its upper limit "
+                                 f"({lower:g} > {upper:g})")
         if j.type != "prismatic":
             lower, upper = math.degrees(lower), math.degrees(upper)
         else:
             lower, upper = lower * 1000.0, upper * 1000.0
-        arm.append(Joint(j.name, j.type, lower, upper,
-                         float(limit.velocity) if limit is not None and limit.velocity is not None else math.inf,
-                         float(limit.effort) if limit is not None and limit.effort is not None else math.inf))
+        arm.append(Joint(j.name, j.type, lower, upper, math.inf if velocity is None else velocity,
+                         math.inf if effort is None else effort))
     if not arm:
         raise RobotError(f"URDF `{path}` has no movable joint between `{roots[0]}` and `{tool_link}`")
     return RobotDescription(str(path), tool_link, roots[0], tuple(arm))

@@ -255,6 +255,13 @@ def _line_centre(a: Geo, x: np.ndarray) -> np.ndarray:
     return clamp_to_segment(x, a.segment[0], a.segment[1]) if a.real and a.segment is not None else x
 
 
+def _nearest_feet(p1, v1, p2, v2) -> np.ndarray:
+    """The foot on line 1 of the common perpendicular of two lines; for lines parallel to within
+    rounding (a turn too small for the feet to be computed), ``p1``: any point of line 1 will do."""
+    feet = common_perpendicular_feet(p1, v1, p2, v2)
+    return p1 if feet is None else feet[0]
+
+
 def solve_one(rel: Rel) -> Single:
     """SPEC §4, one relation. The symmetric relations (line–point, plane–point, plane–line) are solved
     as if the fixed entity moved, and that motion is inverted (thesis §3.5)."""
@@ -291,7 +298,7 @@ def solve_one(rel: Rel) -> Single:
         turn = onto(v1, v2 if rel.oriented or np.dot(v1, v2) >= 0 else -v2,
                     "the axes point in opposite directions; turned half a turn about an axis chosen "
                     "deterministically",
-                    lambda: _line_centre(a, common_perpendicular_feet(a.point, v1, b.point, v2)[0]))
+                    lambda: _line_centre(a, _nearest_feet(a.point, v1, b.point, v2)))
         if turn is None:
             return translation_only()
         R, axis, centre = turn

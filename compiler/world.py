@@ -31,6 +31,7 @@ from . import ast
 from .diagnostics import Diagnostics, Label, LanguageError, Diagnostic, Severity
 from .geometry import Pose, axis_angle_to_matrix, concat, newell_normal
 from .names import did_you_mean, name_key
+from .limits import MAX_MAGNITUDE, MIN_DIRECTION, MIN_LENGTH, in_range, range_message
 from .robot import DEFAULT_URDF, RobotDescription, RobotError, describe_robot, resolve_urdf
 from .source import SourceFile, Span
 
@@ -39,6 +40,7 @@ TOL_MM = 1e-6
 # aliases the finished geometry of what they name.
 _EDGE_ENDS, _FACES_FROM_EDGES, _ALIASES = 0, 1, 2
 DEFAULT_UNCERTAINTY = (1.0, 1.0)  # mm, degrees (SPEC §3.4)
+MAX_UNCERTAINTY_DEG = 180.0  # an orientation uncertainty beyond a half turn means nothing
 DEFAULT_MAX_ITERATIONS = 100  # a TANTQUE stops the program after this many iterations
 MAX_MAX_ITERATIONS = 1_000_000
 DEFAULT_COLLISION = 30.0  # N: twice the contact threshold of the contact functions (15 N, thesis §4.3.1)
@@ -322,13 +324,20 @@ class _WorldBuilder:
     def unit(self, e: ast.Expr, what: str) -> np.ndarray:
         v = self.vec(e)
         n = float(np.linalg.norm(v))
-        if n < 1e-12:
+        if n <= MIN_DIRECTION:
             raise self._error("E601", f"{what} is the zero vector", e.span)
         if abs(n - 1.0) > 1e-6 and what in ("the normal", "the quaternion"):
             self.diags.warning("W001", f"{what} has length {n:g}; it is normalised", e.span)
         return v / n
 
     def _const(self, e: ast.Expr):
+        v = self._fold(e)
+        if not in_range(v):
+            raise self._error("E601", range_message(v), e.span,
+                              notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
+        return v
+
+    def _fold(self, e: ast.Expr):
         if isinstance(e, ast.Number):
             return float(e.value)
         if isinstance(e, ast.VectorLit):
@@ -370,7 +379,7 @@ class _WorldBuilder:
     def _quaternion(self, q: tuple[ast.Expr, ...], span: Span) -> np.ndarray:
         v = np.array([self.num(c) for c in q])
         n = float(np.linalg.norm(v))
-        if n < 1e-12:
+        if n <= MIN_DIRECTION:
             raise self._error("E601", "the quaternion is zero", span)
         if abs(n - 1.0) > 1e-6:
             self.diags.warning("W001", f"the quaternion has length {n:g}; it is normalised", span)
@@ -414,8 +423,11 @@ class _WorldBuilder:
                         continue
                     seen_unc = form
                     pos, ang = self.num(form.position), self.num(form.angle)
-                    if pos < 0 or ang < 0:
-                        raise self._error("E601", "uncertainties cannot be negative", form.span)
+                    if not (pos > 0 and 0 < ang <= MAX_UNCERTAINTY_DEG):
+                        raise self._error("E601", "uncertainties are a distance above 0 mm and an angle above 0 "
+                                          f"and at most {MAX_UNCERTAINTY_DEG:g} degrees", form.span,
+                                          help="contact searches go 2 × INCERTITUDE past the modelled contact: "
+                                               "they need a distance to search")
                     uncertainty = (pos, ang)
                 elif isinstance(form, ast.WLoopBound):
                     if seen_bound is not None:
@@ -571,8 +583,9 @@ class _WorldBuilder:
             if len(dims.values) != 3:
                 raise self._error("E014", f"DIMENSIONS needs 3 values (dx dy dz), found {len(dims.values)}", dims.span)
             size = tuple(self.num(v) for v in dims.values)
-            if min(size) <= 0:
-                raise self._error("E601", "box dimensions must be positive", dims.span)
+            if min(size) < MIN_LENGTH:
+                raise self._error("E601", "box dimensions must be positive", dims.span,
+                                  notes=(f"the smallest dimension is {MIN_LENGTH:g} mm",))
             comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                              shape="BOITE", pose=c2s, size=size)
             if self._declare(comp):
@@ -580,8 +593,9 @@ class _WorldBuilder:
             return comp
         if form.kind == "CYLINDRE":
             r, h = self.num(items[ast.WRadius].value), self.num(items[ast.WHeight].value)
-            if r <= 0 or h <= 0:
-                raise self._error("E601", "cylinder radius and height must be positive", form.span)
+            if r < MIN_LENGTH or h < MIN_LENGTH:
+                raise self._error("E601", "cylinder radius and height must be positive", form.span,
+                                  notes=(f"the smallest radius or height is {MIN_LENGTH:g} mm",))
             comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                              shape="CYLINDRE", pose=c2s, size=(r, h))
             if self._declare(comp):
@@ -765,7 +779,7 @@ class _WorldBuilder:
             self._declare(Frame(**dict(common, kind=Kind.REPERE), pose=self.pose(d.pose)))
         elif isinstance(d, ast.WVector):
             v = self.vec(d.value)
-            if np.linalg.norm(v) < 1e-12:
+            if np.linalg.norm(v) <= MIN_DIRECTION:
                 raise self._error("E601", f"vector `{name}` is zero", d.value.span)
             self._declare(Vector(**dict(common, kind=Kind.VECTEUR), value=v))
         elif isinstance(d, ast.WAlias):
@@ -866,8 +880,8 @@ class _WorldBuilder:
         configs = [e for e in world.entities if isinstance(e, Config)]
         robot = world.robot
         init = robot.initial_config
-        if not configs and init is None:
-            return
+        if not configs and init is None and robot.urdf_spec == DEFAULT_URDF:
+            return  # the built-in arm is known good; any other URDF is read here, not first when lowering
         try:
             desc = robot.description
         except LanguageError as e:
