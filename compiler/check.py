@@ -58,8 +58,9 @@ class TypedProgram:
 class _Possibility:
     held: str | None = None  # key of the solid held by the gripper
     groups: frozenset = frozenset()  # frozensets of solid keys bound by ASSEMBLER (size >= 2)
-    saved: frozenset = frozenset()  # (file key or None, held, groups, moved)
+    saved: frozenset = frozenset()  # (file key or None, held, groups, moved); one key more than once: either
     moved: frozenset = frozenset()  # keys of the solids that have moved since the start
+    unsaved: frozenset = frozenset()  # file keys (or None) that may not be saved (merged possibilities)
 
     def group_of(self, key: str) -> frozenset:
         for g in self.groups:
@@ -74,10 +75,35 @@ class _State:
     assigned: frozenset  # variables assigned on every path
 
     def join(self, other: _State) -> _State:
-        return _State(self.possibilities | other.possibilities, self.assigned & other.assigned)
+        return _State(_bounded(self.possibilities | other.possibilities), self.assigned & other.assigned)
 
     def map(self, f) -> _State:
         return _State(frozenset(f(p) for p in self.possibilities), self.assigned)
+
+    def flat_map(self, f) -> _State:
+        return _State(_bounded(frozenset(q for p in self.possibilities for q in f(p))), self.assigned)
+
+
+#: possibilities kept apart; beyond, those holding the same solids in the same groups merge (what they
+#: saved becomes alternatives), so that n COND in a row cost n steps, not 2ⁿ possibilities
+MAX_POSSIBILITIES = 32
+
+
+def _bounded(possibilities: frozenset) -> frozenset:
+    if len(possibilities) <= MAX_POSSIBILITIES:
+        return possibilities
+    by_hold: dict = {}
+    for p in possibilities:
+        by_hold.setdefault((p.held, p.groups), []).append(p)
+    out = set()
+    for (held, groups), ps in by_hold.items():
+        keys = [frozenset(s[0] for s in p.saved) for p in ps]
+        every = frozenset.intersection(*keys)
+        some = frozenset.union(*keys)
+        out.add(_Possibility(held, groups, frozenset().union(*(p.saved for p in ps)),
+                             frozenset().union(*(p.moved for p in ps)),
+                             frozenset().union(*(p.unsaved for p in ps)) | (some - every)))
+    return frozenset(out)
 
 
 # -- situation contexts ----------------------------------------------------------------------------
@@ -196,14 +222,15 @@ class _Checker:
     def i_SauvegardeBase(self, ins: ast.SauvegardeBase, state: _State) -> _State:
         key = ins.path.value if ins.path else None
         return state.map(lambda p: replace(p, saved=frozenset(
-            {s for s in p.saved if s[0] != key} | {(key, p.held, p.groups, p.moved)})))
+            {s for s in p.saved if s[0] != key} | {(key, p.held, p.groups, p.moved)}), unsaved=p.unsaved - {key}))
 
     def i_RestaurationBase(self, ins: ast.RestaurationBase, state: _State) -> _State:
         key = ins.path.value if ins.path else None
-        missing = [p for p in state.possibilities if not any(s[0] == key for s in p.saved)]
+        missing = [p for p in state.possibilities if key in p.unsaved or not any(s[0] == key for s in p.saved)]
         if missing:
             if key is None:
-                some = len(missing) < len(state.possibilities)
+                some = len(missing) < len(state.possibilities) or \
+                    any(s[0] == key for p in missing for s in p.saved)
                 self.diags.error("E703", "RESTAURATION-BASE with nothing saved" + (" on some paths" if some else ""),
                                  ins.span, help="save the model first with (SAUVEGARDE-BASE)")
             else:
@@ -211,12 +238,10 @@ class _Checker:
                                    notes=["it is read at run time; the checker assumes the gripper keeps what it "
                                           "holds"])
 
-        def restore(p: _Possibility) -> _Possibility:
-            for k, held, groups, moved in p.saved:
-                if k == key:
-                    return replace(p, held=held, groups=groups, moved=moved)
-            return p
-        return state.map(restore)
+        def restore(p: _Possibility) -> list[_Possibility]:
+            out = [replace(p, held=held, groups=groups, moved=moved) for k, held, groups, moved in p.saved if k == key]
+            return out if out and key not in p.unsaved else out + [p]
+        return state.flat_map(restore)
 
     def i_RealiserS(self, ins: ast.RealiserS, state: _State) -> _State:
         ctx = _Ctx("REALISER-S", "motion", state)

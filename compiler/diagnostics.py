@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Iterable, Iterator
 
+from .limits import LINE_WINDOW, MAX_ERRORS
 from .source import Span
 
 
@@ -75,6 +76,8 @@ CODES: dict[str, str] = {
     "E504": "CORRIGER without SUIVANT or AMPLITUDE",
     "E505": "variable assigned a value of another type",
     "E506": "world values must be constants",
+    "E507": "a direction that is the zero vector",
+    "E508": "a constant out of range",
     # -- world files ------------------------------------------------------------------------------
     "E601": "invalid geometry",
     "E602": "face polygon not on its plane",
@@ -222,12 +225,25 @@ def _underline(line: str, col_start: int, col_end: int) -> str:
     return prefix + "^" * max(1, col_end - col_start)
 
 
+def _window(text: str, col: int, end_col: int) -> tuple[str, int, int]:
+    """At most LINE_WINDOW characters of a long line around columns [col, end_col), with ``…`` where it
+    is cut, and the columns in the window."""
+    if len(text) <= LINE_WINDOW:
+        return text, col, end_col
+    start = max(0, min(col - 1 - LINE_WINDOW // 4, len(text) - LINE_WINDOW))
+    end = start + LINE_WINDOW
+    head, tail = ("…" if start > 0 else ""), ("…" if end < len(text) else "")
+    shift = start - len(head)
+    return head + text[start:end] + tail, col - shift, min(end_col, end + 1) - shift
+
+
 def _snippet(span: Span, message: str | None = None) -> list[str]:
     line, col = span.file.line_col(span.start)
     end_line, end_col = span.file.line_col(max(span.start, span.end))
     text = span.file.line_text(line)
     if end_line != line:
         end_col = len(text) + 1
+    text, col, end_col = _window(text, col, end_col)
     gutter = str(line)
     pad = " " * len(gutter)
     mark = _underline(text, col, max(end_col, col + 1))
@@ -236,10 +252,13 @@ def _snippet(span: Span, message: str | None = None) -> list[str]:
     return [f"{pad} |", f"{gutter} | {text}", f"{pad} | {mark}"]
 
 
-def render_human(diagnostics: Iterable[Diagnostic]) -> str:
-    """rustc/GCC style; the first line of each diagnostic is ``file:line:col: severity[code]: message``."""
+def render_human(diagnostics: Iterable[Diagnostic], *, max_shown: int = MAX_ERRORS) -> str:
+    """rustc/GCC style; the first line of each diagnostic is ``file:line:col: severity[code]: message``.
+    After ``max_shown`` diagnostics, one line says how many more errors and warnings there are."""
     out: list[str] = []
-    for d in diagnostics:
+    diagnostics = list(diagnostics)
+    rest = diagnostics[max_shown:]
+    for d in diagnostics[:max_shown]:
         where = d.span.location() + ": " if d.span else ""
         out.append(f"{where}{d.severity.value}[{d.code}]: {d.message}")
         if d.span is not None:
@@ -251,6 +270,12 @@ def render_human(diagnostics: Iterable[Diagnostic]) -> str:
             out.append(f"  = note: {note}")
         if d.help:
             out.append(f"  = help: {d.help}")
+        out.append("")
+    if rest:
+        errors = sum(d.is_error for d in rest)
+        more = [f"{n} more {what}{'s' * (n != 1)}" for n, what in ((errors, "error"), (len(rest) - errors, "warning"))
+                if n]
+        out.append(f"… {' and '.join(more)} not shown (the first {max_shown} are)")
         out.append("")
     return "\n".join(out)
 

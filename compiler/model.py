@@ -24,6 +24,14 @@ def same_pose(a: Pose | None, b: Pose | None) -> bool:
     return bool(np.allclose(a.t, b.t, atol=POSE_TOL, rtol=0) and np.allclose(a.R, b.R, atol=POSE_TOL, rtol=0))
 
 
+def pose_fingerprint(p: Pose | None) -> tuple | None:
+    """A hashable image of a pose, equal for poses equal to well within POSE_TOL (rounded: the same
+    pose reached along two paths differs in its last bits)."""
+    if p is None:
+        return None
+    return tuple(np.round(p.R, 10).ravel().tolist()) + tuple(np.round(p.t, 7).tolist())
+
+
 def pose_sexpr(p: Pose) -> str:
     t = " ".join(_n(x) for x in p.t)
     q = " ".join(_n(x) for x in p.quaternion())
@@ -58,6 +66,21 @@ class Model:
                      self.groups, list(self.history), dict(self.flushed), dict(self.saves), self.floating,
                      self.mover_floating)
 
+    def fingerprint(self, _seen: dict | None = None) -> tuple:
+        """A hashable image of everything the model holds (equal models, bit for bit, give equal ones)."""
+        seen = {} if _seen is None else _seen
+        if id(self) in seen:
+            return seen[id(self)]
+
+        def poses(d: dict) -> tuple:
+            return tuple(sorted((k, pose_fingerprint(v)) for k, v in d.items()))
+        saves = tuple(sorted(((k is None, k or ""), m.fingerprint(seen)) for k, m in self.saves.items()))
+        out = (pose_fingerprint(self.tool), poses(self.poses), poses(self.attached), self.held,
+               tuple(sorted(tuple(sorted(g)) for g in self.groups)), tuple(self.history), poses(self.flushed),
+               saves, tuple(sorted(self.floating)), self.mover_floating)
+        seen[id(self)] = out
+        return out
+
     # -- where things are -----------------------------------------------------------------------------
     def pose(self, key: str | None) -> Pose | None:
         """solid2world of a solid (the world itself for None)."""
@@ -83,7 +106,8 @@ class Model:
     def move(self, motion_world: Pose | None) -> None:
         """The mover (tool and attached solids) moves by ``motion_world`` (None: to a pose known only at
         run time)."""
-        self.tool = None if motion_world is None or self.tool is None else concat(self.tool, motion_world)
+        self.tool = None if motion_world is None or self.tool is None else \
+            concat(self.tool, motion_world).orthonormalized()
 
     def place_tool(self, tool2world: Pose | None) -> None:
         self.tool = tool2world

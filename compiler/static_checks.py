@@ -105,11 +105,11 @@ class _Quiet:
         self.checker = checker
 
     def __enter__(self):
-        self.saved = self.checker.diags
-        self.checker.diags = Diagnostics()
+        self.saved = self.checker.diags, self.checker.quiet
+        self.checker.diags, self.checker.quiet = Diagnostics(), True
 
     def __exit__(self, *exc):
-        self.checker.diags = self.saved
+        self.checker.diags, self.checker.quiet = self.saved
         return False
 
 
@@ -120,6 +120,8 @@ class _Checker:
         from .kinematics import initial_configuration
 
         self.program, self.world, self.diags, self.typed = program, world, diags, typed
+        self.quiet = False  # in the first pass over a loop body: only the state after it matters
+        self._reached: dict = {}  # (node, start configuration, start pose) -> (waypoints, diagnostics)
         self.inc_mm, self.inc_deg = program.uncertainty
         self.arm = Arm(world.robot)
         self.tool_name = program.tool
@@ -164,9 +166,14 @@ class _Checker:
 
     def node(self, n: ir.Node, st: _State, index: int = 0) -> _State:
         if isinstance(n, ir.While):
+            # the head: the state after one quiet pass, joined with the entry. A loop met in a quiet
+            # pass stops there (its own head would take a second pass, and so on for every level of
+            # nesting: twice the work per level); the pass that reports runs every level once.
             with _Quiet(self):
                 once = self.block(n.body, st.copy())
             head = st.join(once)
+            if self.quiet:
+                return head
             end = self.block(n.body, head.copy())
             return head.join(end)
         if isinstance(n, ir.Cond):
@@ -223,6 +230,21 @@ class _Checker:
               straight: bool) -> list[np.ndarray] | None:
         """The joint waypoints from ``q`` (tool at ``here``) through ``targets`` ((pose, what it is)), each
         solved from the previous configuration; None, with an E951, when one cannot be reached."""
+        key = (id(n), np.asarray(q, float).tobytes(), None if here is None else (here.R.tobytes(), here.t.tobytes()),
+               straight)
+        if key not in self._reached:  # loops pass over their bodies more than once, with the same states
+            found = Diagnostics()
+            saved, self.diags = self.diags, found
+            try:
+                self._reached[key] = (self._reach(n, q, here, targets, straight), list(found))
+            finally:
+                self.diags = saved
+        waypoints, found = self._reached[key]
+        self.diags.extend(found)
+        return waypoints
+
+    def _reach(self, n: ir.Node, q: np.ndarray, here: Pose | None, targets: list[tuple[Pose, str]],
+               straight: bool) -> list[np.ndarray] | None:
         from .arm import Unreachable, joint_path
 
         waypoints = [q]
@@ -315,7 +337,7 @@ class _Checker:
 
     def sweep(self, n: ir.Motion, st: _State, samples) -> None:
         """E952 when the moving geometry goes into a FIXE solid along the poses ``samples(radius)``."""
-        if not self.obstacles:
+        if not self.obstacles or self.quiet:  # a diagnostic only: nothing to do in a quiet pass
             return
         moving = list(self.gripper)
         for name in n.mover:
