@@ -327,6 +327,24 @@ def test_uncertainty_moves_the_solids_in_all_six_degrees_of_freedom(tmp_path):
     assert max(angles) <= 1.0 + 1e-9 and max(angles) > 0.9
 
 
+def test_a_displaced_part_is_never_put_into_its_support():
+    """The uncertainty may tilt and lower a movable part; it starts no lower than the model puts it (it
+    then settles on its support), while a FIXE solid keeps its full six-degree displacement."""
+    from lmobj.compiler.pipeline import check_world
+    from lmobj.runtime.controller import _lowest, true_poses
+
+    world = check_world(EX / "cube" / "cube.lmw").world
+    cube = next(s for s in world.solids if s.name == "cube")
+    table = next(s for s in world.solids if s.name == "table")
+    lows, table_lows = [], []
+    for seed in range(40):
+        poses = true_poses(world, Options(uncertainty=(1.0, 1.0), seed=seed), np.random.default_rng(seed))
+        lows.append(_lowest(cube, poses["cube"]) - _lowest(cube, cube.pose))
+        table_lows.append(_lowest(table, poses["table"]) - _lowest(table, table.pose))
+    assert min(lows) >= -1e-9 and max(lows) > 0.1
+    assert min(table_lows) < -1.0  # the table is tilted and lowered: nothing lifts a FIXE solid
+
+
 def test_the_grasp_error_holds_the_part_off(tmp_path):
     """--grasp-error 1,1: the cube sits up to 1 mm and 1° off in the gripper, in the gripper's plane."""
     from lmobj.runtime.executor import Executor
