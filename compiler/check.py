@@ -25,6 +25,7 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from enum import Enum
+from pathlib import PurePosixPath
 from typing import Iterator
 
 from . import ast
@@ -219,12 +220,29 @@ class _Checker:
     def i_FinGeo(self, ins: ast.FinGeo, state: _State) -> _State:
         return state
 
+    def _model_file(self, ins) -> None:
+        """A model file's name stays in the model folder (``--model-dir``, default the program's): a
+        relative path without ``..``, without a NUL byte (E607)."""
+        if ins.path is None:
+            return
+        name = ins.path.value
+        parts = PurePosixPath(name.replace("\\", "/")).parts
+        if "\0" in name or not name or name.startswith(("/", "\\")) or ".." in parts or \
+                (len(name) > 1 and name[1] == ":"):
+            shown = name.replace("\0", "\\0")
+            self.diags.error("E607", f"the model file `{shown}` is not a name inside the "
+                             "model folder", ins.path.span,
+                             help="model files are read and written in --model-dir (default: the program's "
+                                  "folder): give a relative name such as \"depart.lmm\"")
+
     def i_SauvegardeBase(self, ins: ast.SauvegardeBase, state: _State) -> _State:
+        self._model_file(ins)
         key = ins.path.value if ins.path else None
         return state.map(lambda p: replace(p, saved=frozenset(
             {s for s in p.saved if s[0] != key} | {(key, p.held, p.groups, p.moved)}), unsaved=p.unsaved - {key}))
 
     def i_RestaurationBase(self, ins: ast.RestaurationBase, state: _State) -> _State:
+        self._model_file(ins)
         key = ins.path.value if ins.path else None
         missing = [p for p in state.possibilities if key in p.unsaved or not any(s[0] == key for s in p.saved)]
         if missing:

@@ -60,6 +60,21 @@ class _Usage(Exception):
     """A usage error found before any work: the message, exit 2."""
 
 
+ALLOW_PATH_HELP = ("a folder the files a program or a world names (INIT-GEO, URDF, MAILLAGE) may also be in, "
+                   "besides the program's and the world's (repeatable)")
+
+
+def _folder(text: str) -> Path:
+    """--allow-path: an existing folder."""
+    if "\0" in text or not os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a folder")
+    return Path(text)
+
+
+def _add_allow_path(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-path", type=_folder, action="append", default=[], metavar="DIR", help=ALLOW_PATH_HELP)
+
+
 def _add_diagnostics_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--diagnostics-format", choices=("human", "json"), default="human", help=DIAGNOSTICS_HELP)
     p.add_argument("--diagnostics-file", type=Path, metavar="PATH", help=DIAGNOSTICS_FILE_HELP)
@@ -127,12 +142,12 @@ def _report(results: list[tuple[Path, Result]], fmt: str, quiet: bool, out: _Dia
     return EXIT_OK if all(r.ok for _, r in results) else EXIT_INPUT
 
 
-def _check_file(path: Path, world: Path | None, stop_after: str) -> Result:
+def _check_file(path: Path, world: Path | None, stop_after: str, allow: tuple[Path, ...] = ()) -> Result:
     if path.suffix.lower() == ".lmw":
-        return check_world(path)
+        return check_world(path, allow=allow)
     if stop_after in ("lower", "static"):  # the static checks need the IR: the lowering runs first
-        return compile_program(path, target=None, world=world, stop_after=stop_after)
-    return check_program(path, world=world, stop_after=stop_after)
+        return compile_program(path, target=None, world=world, stop_after=stop_after, allow=allow)
+    return check_program(path, world=world, stop_after=stop_after, allow=allow)
 
 
 def lmobjc_main(argv: Sequence[str] | None = None) -> int:
@@ -159,6 +174,7 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stop-after", choices=PASSES, default="static",
                         help="last pass to run (with --check; default: static, all of them; check: the front end "
                              "alone, without lowering)")
+    _add_allow_path(parser)
     _add_diagnostics_options(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--version", action="version", version=f"lmobjc {_version()}")
@@ -178,14 +194,14 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"lmobjc: error: {e}\n")
         return EXIT_USAGE
     if args.check:
-        code = _report([(args.file, _check_file(args.file, args.world, args.stop_after))],
+        code = _report([(args.file, _check_file(args.file, args.world, args.stop_after, tuple(args.allow_path)))],
                        args.diagnostics_format, args.quiet, diags)
         return code if diags.close(inputs) else EXIT_INPUT
     # the files the output names (the world) are relative to where it goes (standard output: here)
     out_dir = output.parent if output is not None else Path.cwd()
     result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src,
                              max_iterations=args.max_iterations,
-                             out_dir=out_dir)
+                             out_dir=out_dir, allow=tuple(args.allow_path))
     inputs.append(("world file", result.world_path))
     try:
         _check_output(output, "-o", inputs)  # the world INIT-GEO names is known now
@@ -225,6 +241,7 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
                          "on standard input)")
     p_check.add_argument("--world", type=Path, metavar="W.lmw", help="the world file of the programs (`-`: "
                          "standard input)")
+    _add_allow_path(p_check)
     _add_diagnostics_options(p_check)
     p_check.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p_solve = sub.add_parser("solve", help="solve a situation against a world: the motion of its mover",
@@ -263,7 +280,7 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     if args.command == "solve":
         code = _solve(args, diags)
     else:
-        results = [(f, _check_file(f, args.world, "static")) for f in args.files]
+        results = [(f, _check_file(f, args.world, "static", tuple(args.allow_path))) for f in args.files]
         code = _report(results, args.diagnostics_format, args.quiet, diags)
     return code if diags.close(inputs) else EXIT_INPUT
 

@@ -85,6 +85,7 @@ CODES: dict[str, str] = {
     "E604": "missing or repeated declaration",
     "E605": "world file cannot be found or read",
     "E606": "input file cannot be read",
+    "E607": "a file outside the folders a program may read",
     # -- program structure ------------------------------------------------------------------------
     "E701": "INIT-GEO misplaced or repeated",
     "E702": "instruction after FIN-GEO",

@@ -1,4 +1,10 @@
-"""The files a command reads and writes where the user names them (``-o``, ``--report``, …).
+"""The files a command reads and writes where the user names them (``-o``, ``--report``, …), and the
+files a program or a world names (INIT-GEO, URDF, MAILLAGE).
+
+A file a program or a world names is read only when it resolves (through links and ``..``) inside an
+allowed folder — the program's, the world's, or one given with ``--allow-path DIR`` — and is a regular
+file of at most :data:`~.limits.MAX_INPUT_BYTES` (:func:`named_file_problem`). Files the user names on
+the command line are the user's choice; they are read up to the same size (:func:`read_bounded`).
 
 ``-`` is standard input or output. Every output is written by :func:`write_atomically`:
 
@@ -24,6 +30,8 @@ import stat
 import sys
 from pathlib import Path
 from typing import Iterable
+
+from .limits import MAX_INPUT_BYTES
 
 #: the name that means standard input or standard output
 STDIO = "-"
@@ -143,3 +151,45 @@ def _replace(target: str, data: bytes, st: os.stat_result | None) -> None:
         except OSError:
             pass
         raise
+
+
+# -- files a program or a world names -----------------------------------------------------------------
+
+def within(path: Path | str, root: Path | str) -> bool:
+    """Whether ``path`` (resolved) is ``root`` (resolved) or inside it."""
+    real, top = os.path.realpath(path), os.path.realpath(root)
+    return real == top or real.startswith(top.rstrip(os.sep) + os.sep)
+
+
+def named_file_problem(path: Path | str, roots: Iterable[Path | str]) -> str | None:
+    """Why a file a program or a world names cannot be read (None: it can): a NUL byte in its name, a
+    place outside every folder of ``roots``, missing, not a regular file, or too large. The answer
+    names the file, never its content."""
+    text = str(path)
+    if "\0" in text:
+        return "its name holds a NUL byte"
+    roots = [r for r in roots if r is not None]
+    if not any(within(text, r) for r in roots):
+        where = ", ".join(f"`{r}`" for r in dict.fromkeys(str(r) for r in roots))
+        return f"it is outside the folders a program may read ({where}); allow its folder with --allow-path DIR"
+    try:
+        st = os.stat(text)
+    except FileNotFoundError:
+        return "not found"
+    except OSError as e:
+        return f"it cannot be read: {e.strerror}"
+    if not stat.S_ISREG(st.st_mode):
+        return "it is not a regular file"
+    if st.st_size > MAX_INPUT_BYTES:
+        return f"it is larger than {MAX_INPUT_BYTES // (1024 * 1024)} MiB"
+    return None
+
+
+def read_bounded(path: Path | str) -> bytes:
+    """The bytes of a file, at most MAX_INPUT_BYTES (``OSError`` beyond: a device such as /dev/zero
+    ends, a FIFO is read until its writer closes it)."""
+    with open(path, "rb") as f:
+        data = f.read(MAX_INPUT_BYTES + 1)
+    if len(data) > MAX_INPUT_BYTES:
+        raise OSError(27, f"larger than {MAX_INPUT_BYTES // (1024 * 1024)} MiB", str(path))
+    return data

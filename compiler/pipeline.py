@@ -32,7 +32,7 @@ from pathlib import Path
 from . import ast
 from .check import TypedProgram, check
 from .diagnostics import Diagnostic, Diagnostics, LanguageError, Severity
-from .files import is_stdio
+from .files import is_stdio, named_file_problem
 from .parse import parse_program, parse_world
 from .source import SourceFile, Span
 from .world import World, build_world
@@ -98,14 +98,28 @@ def _internal(result: Result, diags: Diagnostics, exc: BaseException, where: str
     return result
 
 
+def program_roots(program_path: Path, allow: tuple[Path, ...] = ()) -> tuple[Path, ...]:
+    """The folders the files a program names may be in: its own (the current one for standard input)
+    and those of ``--allow-path``."""
+    return (Path.cwd() if is_stdio(program_path) else program_path.parent, *allow)
+
+
 def find_world(program: ast.Program, program_path: Path, override: Path | None,
-               diags: Diagnostics) -> tuple[Path | None, Span | None]:
-    """The world file of a program (see the module docstring) and the span that named it."""
+               diags: Diagnostics, allow: tuple[Path, ...] = ()) -> tuple[Path | None, Span | None]:
+    """The world file of a program (see the module docstring) and the span that named it. The file
+    INIT-GEO names must be one a program may read (:func:`.files.named_file_problem`: E607 outside the
+    allowed folders, E605 otherwise); the diagnostic names the file, never its content."""
     if override is not None:
         return override, None
     init = next((i for i in program.instructions if isinstance(i, ast.InitGeo)), None)
     if init is not None and init.path is not None:
-        return program_path.parent / init.path.value, init.path.span
+        path = program_path.parent / init.path.value
+        problem = named_file_problem(path, program_roots(program_path, allow))
+        if problem is not None and problem != "not found":
+            shown = init.path.value.replace("\0", "\\0")
+            diags.error("E607" if "outside" in problem else "E605", f"world file `{shown}`: {problem}",
+                        init.path.span)
+        return path, init.path.span
     if is_stdio(program_path):  # no name to match, and the current folder is nobody's choice
         return None, None
     same = program_path.with_suffix(".lmw")
@@ -145,19 +159,21 @@ def _no_world(program_path: Path, check_diags: list[Diagnostic]) -> Diagnostic |
                            "`(INIT-GEO \"W.lmw\")` as its first instruction")
 
 
-def load_world(path: Path | None, diags: Diagnostics, span: Span | None = None) -> World | None:
+def load_world(path: Path | None, diags: Diagnostics, span: Span | None = None,
+               roots: tuple[Path, ...] = ()) -> World | None:
+    """``roots``: further folders the world's URDF and meshes may be in (the program's, --allow-path)."""
     if path is None:
-        return build_world(None, diags, base_dir=Path.cwd())
+        return build_world(None, diags, base_dir=Path.cwd(), roots=roots)
     source = read_source(path, diags, span, what="world file", code="E605")
     if source is None:
         return None
     wf = parse_world(source, diags)
     if wf is None:
         return None
-    return build_world(wf, diags, base_dir=path.parent)
+    return build_world(wf, diags, base_dir=path.parent, roots=roots)
 
 
-def check_world(path: Path, *, source: SourceFile | None = None) -> Result:
+def check_world(path: Path, *, source: SourceFile | None = None, allow: tuple[Path, ...] = ()) -> Result:
     """Parse and build a world file (``source`` instead of reading ``path``, if given)."""
     result = Result(world_path=path)
     diags = Diagnostics()
@@ -167,7 +183,7 @@ def check_world(path: Path, *, source: SourceFile | None = None) -> Result:
         if source is not None:
             wf = parse_world(source, diags)
             if wf is not None:
-                result.world = build_world(wf, diags, base_dir=path.parent)
+                result.world = build_world(wf, diags, base_dir=path.parent, roots=tuple(allow))
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, "building the world")
     result.diagnostics = diags.sorted()
@@ -175,7 +191,7 @@ def check_world(path: Path, *, source: SourceFile | None = None) -> Result:
 
 
 def check_program(path: Path, *, world: Path | None = None, stop_after: str = "check",
-                  source: SourceFile | None = None) -> Result:
+                  source: SourceFile | None = None, allow: tuple[Path, ...] = ()) -> Result:
     """Parse a program, build its world and check it (``source`` instead of reading ``path``, if given)."""
     result = Result()
     diags = Diagnostics()
@@ -192,9 +208,12 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
             result.diagnostics = diags.sorted()
             return result
         stage = "building the world"
-        world_path, span = find_world(result.program, path, world, diags)
+        world_path, span = find_world(result.program, path, world, diags, tuple(allow))
         result.world_path = world_path
-        result.world = load_world(world_path, diags, span)
+        if diags.has_errors:
+            result.diagnostics = diags.sorted()
+            return result
+        result.world = load_world(world_path, diags, span, program_roots(path, tuple(allow)))
         if result.world is None or diags.has_errors or stop_after == "world":
             result.diagnostics = diags.sorted()
             return result
@@ -218,7 +237,8 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
 
 def compile_program(path: Path, *, target: str | None = "lm", world: Path | None = None, emit_src: bool = False,
                     source: SourceFile | None = None, out_dir: Path | None = None,
-                    max_iterations: int | None = None, stop_after: str = "static") -> Result:
+                    max_iterations: int | None = None, stop_after: str = "static",
+                    allow: tuple[Path, ...] = ()) -> Result:
     """Check a program, lower it to the IR, run the static checks on it and emit ``target``
     (``Result.output``); with ``target=None``, stop after the checks (``Result.ir``); with
     ``stop_after="lower"``, without the static checks. ``out_dir`` is where the output goes: the files it
@@ -230,7 +250,7 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
     from . import ir as ir_module
     from .lower import lower
 
-    result = check_program(path, world=world, source=source)
+    result = check_program(path, world=world, source=source, allow=allow)
     if not result.ok or result.typed is None:
         return result
     diags = Diagnostics()

@@ -54,8 +54,9 @@ class RobotDescription:
         return len(self.arm_joints)
 
 
-def resolve_urdf(spec: str, base_dir: Path) -> tuple[Path, str | None]:
-    """(path, default tool link) of a URDF reference; raises :class:`RobotError`."""
+def resolve_urdf(spec: str, base_dir: Path, roots: tuple = ()) -> tuple[Path, str | None]:
+    """(path, default tool link) of a URDF reference; raises :class:`RobotError`. A path must be a file a
+    world may name, in one of ``roots`` (default: ``base_dir``) — :func:`.files.named_file_problem`."""
     if spec.startswith("builtin:"):
         name = spec[len("builtin:"):]
         if name not in BUILTIN_ROBOTS:
@@ -69,6 +70,11 @@ def resolve_urdf(spec: str, base_dir: Path) -> tuple[Path, str | None]:
             raise RobotError("pybullet_data is not installed") from e
         path = Path(pybullet_data.getDataPath()) / spec[len("pybullet_data:"):]
     else:
+        from .files import named_file_problem
+
+        problem = named_file_problem(base_dir / spec, roots or (base_dir,))
+        if problem is not None:
+            raise RobotError(f"URDF file `{spec}`: {problem}".replace("\0", "\\0"))
         path = (base_dir / spec).resolve()
     if not path.is_file():
         raise RobotError(f"URDF file `{path}` not found")

@@ -30,7 +30,9 @@ class SourceFile:
     @classmethod
     def read(cls, path: str | Path, display_name: str | None = None) -> SourceFile:
         """Read a UTF-8 file. Raises ``OSError`` / ``UnicodeDecodeError`` for the caller to report."""
-        data = Path(path).read_bytes()
+        from .files import read_bounded
+
+        data = read_bounded(path)
         return cls.from_text(display_name or str(path), data.decode("utf-8-sig"))
 
     def _starts(self) -> list[int]:

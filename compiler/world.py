@@ -29,6 +29,7 @@ import numpy as np
 
 from . import ast
 from .diagnostics import Diagnostics, Label, LanguageError, Diagnostic, Severity
+from .files import named_file_problem
 from .geometry import Pose, axis_angle_to_matrix, concat, newell_normal
 from .names import did_you_mean, name_key
 from .limits import MAX_MAGNITUDE, MIN_DIRECTION, MIN_LENGTH, in_range, range_message
@@ -169,12 +170,13 @@ class Robot:
     initial_config_span: Span | None
     base_dir: Path
     span: Span | None
+    roots: tuple = ()  # the folders its URDF may be in (the world's, the program's, --allow-path)
 
     @cached_property
     def description(self) -> RobotDescription:
         """Joints and limits from the URDF; raises :class:`LanguageError` (E403) when unusable."""
         try:
-            path, default_link = resolve_urdf(self.urdf_spec, self.base_dir)
+            path, default_link = resolve_urdf(self.urdf_spec, self.base_dir, self.roots or (self.base_dir,))
             return describe_robot(path, self.tool_link or default_link)
         except RobotError as e:
             raise LanguageError(Diagnostic(Severity.ERROR, "E403", str(e), self.urdf_span or self.span,
@@ -275,16 +277,19 @@ def default_world(base_dir: Path) -> World:
     return build_world(None, diags, base_dir=base_dir)
 
 
-def build_world(wf: ast.WorldFile | None, diags: Diagnostics, *, base_dir: Path) -> World:
-    builder = _WorldBuilder(wf, diags, base_dir)
+def build_world(wf: ast.WorldFile | None, diags: Diagnostics, *, base_dir: Path,
+                roots: tuple[Path, ...] = ()) -> World:
+    """``roots``: the folders, besides ``base_dir`` (the world's), that its URDF and meshes may be in."""
+    builder = _WorldBuilder(wf, diags, base_dir, roots)
     return builder.build()
 
 
 class _WorldBuilder:
-    def __init__(self, wf: ast.WorldFile | None, diags: Diagnostics, base_dir: Path):
+    def __init__(self, wf: ast.WorldFile | None, diags: Diagnostics, base_dir: Path, roots: tuple[Path, ...] = ()):
         self.wf = wf
         self.diags = diags
         self.base_dir = base_dir
+        self.roots = (base_dir, *roots)
         self.entities: list[Entity] = []
         self.scopes: dict[tuple[str, ...], dict[str, Entity]] = {}  # owner path -> local key -> entity
         self.pending: list = []  # (phase, callback): run once every name is declared, by phase
@@ -513,7 +518,7 @@ class _WorldBuilder:
                       tool_frame_span, tool_frame_span is None, names=(name, tool_frame_name), pose=tool_frame_pose)
         self._declare(frame)
         return Robot(tool_solid, frame, urdf, urdf_span, link, tcp or Pose.identity(), base, init, init_span,
-                     self.base_dir, span)
+                     self.base_dir, span, self.roots)
 
     # -- solids ------------------------------------------------------------------------------------
     def _solid(self, form: ast.WSolid) -> None:
@@ -537,9 +542,16 @@ class _WorldBuilder:
                 fixed = flag
             elif isinstance(item, ast.WMesh):
                 mesh = (self.base_dir / item.path.value)
-                if not mesh.is_file():
-                    self.diags.warning("W005", f"mesh file `{item.path.value}` not found", item.path.span,
+                problem = named_file_problem(mesh, self.roots)
+                shown = item.path.value.replace("\0", "\\0")
+                if problem is not None and "outside" in problem:
+                    self.diags.error("E607", f"mesh file `{shown}`: {problem}", item.path.span)
+                    mesh = None
+                elif problem is not None:  # the run shows the solid's own shapes instead
+                    self.diags.warning("W005", f"mesh file `{shown}` not found" if problem == "not found" else
+                                       f"mesh file `{shown}`: {problem}", item.path.span,
                                        notes=["the mesh is only used for display"])
+                    mesh = None
         name = form.name.text
         solid = Solid(Kind.SOLIDE, name, (name_key(name),), None, form.name.span, False,
                       names=(name,), is_fixed=bool(fixed), pose=pose or Pose.identity(), mesh=mesh)

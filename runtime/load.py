@@ -54,12 +54,13 @@ def kind_of(path: Path) -> str | None:
     return KINDS.get(path.suffix.lower())
 
 
-def load(path: Path, world: Path | None = None, *, max_iterations: int | None = None) -> Loaded:
+def load(path: Path, world: Path | None = None, *, max_iterations: int | None = None,
+         allow: tuple[Path, ...] = ()) -> Loaded:
     """``max_iterations``: the TANTQUE bound an LM-OBJ program is compiled with (the compiled inputs
-    carry their own)."""
+    carry their own); ``allow``: the --allow-path folders of the files it names."""
     kind = kind_of(path)
     if kind == "lmo":
-        r = compile_program(path, target=None, world=world, max_iterations=max_iterations)
+        r = compile_program(path, target=None, world=world, max_iterations=max_iterations, allow=allow)
         return Loaded("lmo", r.diagnostics, ir=r.ir if r.ok else None, world=r.world, internal_error=r.internal_error,
                       world_path=r.world_path)
     if kind == "ir":

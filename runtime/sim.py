@@ -184,7 +184,7 @@ class SimWorld:
 
         p, cid = self.p, self.client
         desc = robot.description
-        path, _ = resolve_urdf(robot.urdf_spec, robot.base_dir)
+        path, _ = resolve_urdf(robot.urdf_spec, robot.base_dir, robot.roots)
         pos, orn = to_bullet(robot.base2world)
         uid = p.loadURDF(str(path), pos, orn, useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE,
                          physicsClientId=cid)
