@@ -33,9 +33,20 @@ def parse_uncertainty(text: str) -> tuple[float, float]:
         parts = [float(x) for x in text.split(",")]
     except ValueError:
         parts = []
-    if len(parts) != 2 or any(x < 0 or x != x or x == float("inf") for x in parts):
-        raise argparse.ArgumentTypeError("expected POS_MM,ANG_DEG, two non-negative numbers (e.g. 1,1)")
+    if len(parts) != 2 or any(not 0 <= x <= hi for x, hi in zip(parts, (MAX_OFFSET_MM, 180.0))):
+        raise argparse.ArgumentTypeError(f"expected POS_MM,ANG_DEG, two non-negative numbers, at most "
+                                         f"{MAX_OFFSET_MM:g} mm and 180 degrees (e.g. 1,1)")
     return parts[0], parts[1]
+
+
+# the ranges of the run's options (docs/runtime.md): beyond them a run means nothing, or never ends, or
+# cannot be held in memory
+MAX_OFFSET_MM = 10_000.0  # --uncertainty, --grasp-error, --displace: 10 m, the size of any cell
+MAX_NOISE_N = 1_000.0  # --noise
+ACCELERATION_RANGE = (1e-2, 1e4)  # --acceleration, rad/s²: below, a transfer takes hours
+MAX_TRIALS = 100_000  # --trials
+MAX_JOBS = 256  # --jobs
+MAX_HOLD_S = 86_400.0  # --gui-hold
 
 
 def _number(text: str, ok, what: str) -> float:
@@ -50,24 +61,37 @@ def _number(text: str, ok, what: str) -> float:
     return v
 
 
-def _non_negative(text: str) -> float:
-    return _number(text, lambda v: v >= 0, "a non-negative number")
+def _noise(text: str) -> float:
+    return _number(text, lambda v: 0 <= v <= MAX_NOISE_N, f"a number of newtons from 0 to {MAX_NOISE_N:g}")
 
 
-def _positive(text: str) -> float:
-    return _number(text, lambda v: v > 0, "a positive number")
+def _hold(text: str) -> float:
+    return _number(text, lambda v: 0 <= v <= MAX_HOLD_S, f"a number of seconds from 0 to {MAX_HOLD_S:g}")
 
 
-def _count(text: str) -> int:
+def _acceleration(text: str) -> float:
+    lo, hi = ACCELERATION_RANGE
+    return _number(text, lambda v: lo <= v <= hi, f"an acceleration from {lo:g} to {hi:g} rad/s²")
+
+
+def _whole(text: str, hi: int, what: str) -> int:
     import argparse
 
     try:
         v = int(text)
     except ValueError:
         v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number, at least 1, got {text!r}")
+    if not 1 <= v <= hi:
+        raise argparse.ArgumentTypeError(f"expected a whole number of {what} from 1 to {hi}, got {text!r}")
     return v
+
+
+def _trials(text: str) -> int:
+    return _whole(text, MAX_TRIALS, "trials")
+
+
+def _jobs(text: str) -> int:
+    return _whole(text, MAX_JOBS, "processes")
 
 
 def _seed(text: str) -> int:
@@ -96,8 +120,9 @@ def _displacement(text: str):
         d = tuple(float(x) for x in rest.split(","))
     except ValueError:
         d = ()
-    if not name or len(d) != 3 or any(x != x or abs(x) == float("inf") for x in d):
-        raise argparse.ArgumentTypeError("expected SOLID=DX,DY,DZ (mm), e.g. coin=0,0,-20")
+    if not name or len(d) != 3 or any(not abs(x) <= MAX_OFFSET_MM for x in d):
+        raise argparse.ArgumentTypeError(f"expected SOLID=DX,DY,DZ (mm, each at most {MAX_OFFSET_MM:g} in "
+                                         "magnitude), e.g. coin=0,0,-20")
     return name, d
 
 
@@ -124,22 +149,22 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=_seed, default=0, metavar="S",
                    help="seed of the displacement and the sensor noise (default 0); with --trials N, the first "
                         "of the seeds S…S+N−1")
-    p.add_argument("--noise", type=_non_negative, default=0.0, metavar="N",
+    p.add_argument("--noise", type=_noise, default=0.0, metavar="N",
                    help="standard deviation of the sensor noise: N newtons on the forces, N/10 N·m on the "
                         "moments (default 0)")
     p.add_argument("--displace", type=_displacement, action="append", default=[], metavar="SOLID=DX,DY,DZ",
                    help="move a solid's true pose by (DX, DY, DZ) mm from the model (repeatable): what if the "
                         "fixture is elsewhere")
-    p.add_argument("--acceleration", type=_positive, default=None, metavar="RAD_S2",
+    p.add_argument("--acceleration", type=_acceleration, default=None, metavar="RAD_S2",
                    help="joint acceleration limit of transfers, rad/s² (m/s² for prismatic joints), scaled by "
                         "the move's speed like the URDF's velocity limits (default 4)")
     p.add_argument("--max-iterations", type=_iterations, metavar="N",
                    help="FILE.lmo: a TANTQUE stops the program after N iterations (default: the world's "
                         "TANTQUE-MAX, 100); a compiled FILE.json or FILE.lm has its own")
-    p.add_argument("--trials", type=_count, metavar="N",
+    p.add_argument("--trials", type=_trials, metavar="N",
                    help="run N trials, seeds S…S+N−1 (--seed S), and print a table of outcomes with the success "
                         "rate and its 95 %% Wilson interval")
-    p.add_argument("--jobs", type=_count, default=None, metavar="J",
+    p.add_argument("--jobs", type=_jobs, default=None, metavar="J",
                    help="processes for --trials or --sweep (default 1)")
     p.add_argument("--sweep", type=_levels, metavar="LIST",
                    help="uncertainty levels, mm and degrees together (e.g. 0,0.5,1,2): --trials N at each, then "
@@ -149,12 +174,15 @@ def add_arguments(p) -> None:
     p.add_argument("--rerun-failures", type=Path, metavar="DIR",
                    help="with --trials or --sweep: record each failed trial (run again with a recorder) into "
                         "DIR/PROGRAM-seedS.rrd")
+    from lmobj.compiler.cli import _add_allow_path
+
+    _add_allow_path(p)
     p.add_argument("--model-dir", type=Path, metavar="DIR",
                    help="where SAUVEGARDE-BASE writes model files (default: the program's folder)")
     p.add_argument("--gui", action="store_true",
                    help="open a PyBullet window looking at the work area (default: headless); it stays open at "
                         "the end until it is closed")
-    p.add_argument("--gui-hold", type=_non_negative, default=None, metavar="SECONDS",
+    p.add_argument("--gui-hold", type=_hold, default=None, metavar="SECONDS",
                    help="with --gui: close the window SECONDS after the end (0: at once)")
     p.add_argument("--rerun", type=Path, metavar="OUT.rrd",
                    help="record the run for the Rerun viewer (open it with `rerun OUT.rrd`)")
@@ -308,7 +336,7 @@ def _load(args):
     """The program to run, loaded (compiled, read back or checked), or None and the exit status."""
     from .load import load
 
-    loaded = load(args.file, args.world, max_iterations=args.max_iterations)
+    loaded = load(args.file, args.world, max_iterations=args.max_iterations, allow=tuple(args.allow_path))
     inputs = [("program", args.file), ("world file", args.world), ("world file", loaded.world_path)]
     if not _Diagnostics(args).emit(loaded.diagnostics, inputs):
         return None, EXIT_INPUT

@@ -204,3 +204,21 @@ def test_an_unusable_urdf_is_E403_in_the_world_pass(tmp_path, urdf):
     assert codes(front) == ["E403"]
     assert located(front, "E403") == (1, 10)
     assert codes(compile_program(path, target="lm")) == ["E403"]
+
+
+# -- lmobj run's options --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("option", [
+    ["--seed=-1"], ["--seed", str(2 ** 63)], ["--noise", "1e300"], ["--noise", "nan"], ["--acceleration", "1e-6"],
+    ["--acceleration", "inf"], ["--trials", "1000000000000"], ["--trials", "0"], ["--jobs", "100000"],
+    ["--displace", "coin=nan,0,0"], ["--displace", "coin=1e300,0,0"], ["--uncertainty", "1e300,1"],
+    ["--grasp-error", "1,400"], ["--gui-hold", "1e300"],
+])
+def test_run_options_out_of_range_are_usage_errors(option, capsys):
+    """Each ended in an internal error, a MemoryError, a NaN in the report or a run that never ends."""
+    from lmobj.compiler.cli import lmobj_main
+
+    with pytest.raises(SystemExit) as e:
+        lmobj_main(["run", str(EXAMPLES / "cube" / "cube.lmo"), *option])
+    assert e.value.code == 2
+    assert "Traceback" not in capsys.readouterr().err
