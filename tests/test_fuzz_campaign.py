@@ -1,0 +1,43 @@
+"""The fuzz campaign of tests/fuzzing.py: generated and mutated programs and worlds through the whole
+compiler, each under a time limit — no internal error, no diagnostic without a span, no input over 5 s.
+A small sample runs in the default suite; ``-m slow`` runs the long campaign (``LMOBJ_FUZZ_COUNT``
+inputs, default 100,000; ``LMOBJ_FUZZ_SEED``) and prints its count and classes."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+import fuzzing
+
+
+def _report(found: fuzzing.Findings) -> str:
+    return "\n".join(f"{n} × {cls}\n    {found.examples[cls][:400]!r}" for cls, n in found.classes.most_common())
+
+
+def test_the_fuzzer_finds_what_it_looks_for():
+    """A fault injected in a pass is found and classified (the harness is not blind)."""
+    from lmobj.compiler import lower
+
+    original = lower._Lowerer.i_RealiserS
+    try:
+        lower._Lowerer.i_RealiserS = lambda self, ins: 1 / 0
+        found = fuzzing.campaign(8, seed=3)
+    finally:
+        lower._Lowerer.i_RealiserS = original
+    assert any(cls.startswith("E999 ZeroDivisionError") for cls in found.classes), found.classes
+
+
+def test_a_sample_of_the_campaign():
+    found = fuzzing.campaign(12, seed=0)
+    assert found.count == 12
+    assert not found.classes, _report(found)
+
+
+@pytest.mark.slow
+def test_the_long_campaign():
+    count = int(os.environ.get("LMOBJ_FUZZ_COUNT", "100000"))
+    found = fuzzing.campaign(count, seed=int(os.environ.get("LMOBJ_FUZZ_SEED", "1")))
+    print(f"\n{found.count} inputs, slowest {found.slowest:.2f} s\n" + _report(found))
+    assert not found.classes, _report(found)
