@@ -105,6 +105,7 @@ CODES: dict[str, str] = {
     "E951": "tool target out of the robot's reach",
     "E952": "transfer through a fixed solid",
     "E953": "contact made off the bounded face",
+    "E954": "the robot starts inside a fixed solid",
     # -- warnings ---------------------------------------------------------------------------------
     "W001": "vector normalised",
     "W002": "value of VRF-SITUATION unused",

@@ -151,7 +151,28 @@ class _Checker:
         start = {name: pose for name, pose, _ in self.program.solids}
         state = _State(start.get(self.tool_name), self.q0, self.q0,
                        {name: start.get(name) for name in self.solids})
+        self.start_overlap(state)
         self.block(self.program.body, state)
+
+    def start_overlap(self, st: _State) -> None:
+        """E954 when the gripper, at the start configuration, is inside a FIXE solid: no run can start."""
+        if st.tool is None:
+            return
+        from .convex import depths
+
+        R, t = st.tool.R[None], st.tool.t[None]
+        for what, piece, place in self.gripper:
+            Rp, tp = R @ place.R, np.einsum("sij,j->si", R, place.t) + t
+            for solid, comp, obstacle in self.obstacles:
+                depth = float(depths(piece, Rp, tp, obstacle, margin=TOUCH_MM)[0])
+                if depth > TOUCH_MM:
+                    self.diags.error(
+                        "E954", f"the robot starts {depth:.1f} mm inside the fixed solid `{solid}`",
+                        self.solids[solid].span,
+                        notes=[f"{what} overlaps `{solid}`'s component `{comp}` at the start configuration, the "
+                               f"tool frame at {_where(st.tool.t)} mm"],
+                        help="move the solid, or start the robot elsewhere (the ROBOT's CONFIG-INITIALE)")
+                    return
 
     # -- control flow ----------------------------------------------------------------------------
     def block(self, nodes, state: _State) -> _State:

@@ -222,3 +222,18 @@ def test_run_options_out_of_range_are_usage_errors(option, capsys):
         lmobj_main(["run", str(EXAMPLES / "cube" / "cube.lmo"), *option])
     assert e.value.code == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_fixed_solid_around_the_robots_start_is_E954(tmp_path):
+    """The run used to end in an internal error: the simulator cannot start inside a solid."""
+    world = (EXAMPLES / "annexe-a" / "annexe-a.lmw").read_text(encoding="utf-8")
+    wall = "(SOLIDE mur FIXE (POSE (506 0 240)) (BOITE b (DIMENSIONS 120 120 120)))\n"
+    (tmp_path / "annexe-a.lmw").write_text(world + wall, encoding="utf-8")
+    path = tmp_path / "p.lmo"
+    path.write_text(AA + "(REALISER-S (r-robot (TRANSLAT (0 0 1) 1)))\n", encoding="utf-8")
+    result = compile_program(path, target="lm")
+    assert "E954" in codes(result)
+    d = next(d for d in result.diagnostics if d.code == "E954")
+    assert d.span.file.name.endswith("annexe-a.lmw") and d.span.text == "mur"
+    (tmp_path / "annexe-a.lmw").write_text(world + wall.replace("(506 0 240)", "(506 0 600)"), encoding="utf-8")
+    assert "E954" not in codes(compile_program(path, target="lm"))
