@@ -9,7 +9,7 @@ Inputs come from three generators, drawn in turn from one ``random.Random(seed)`
   parentheses) and numeric mutations (a number replaced by an edge value);
 - worlds: an example world with numbers replaced by edge values, compiled with its example program.
 
-Each input runs under a time limit (SIGALRM). :func:`campaign` returns the count and the *classes* of
+Each input runs under a limit of CPU time (``ITIMER_PROF``: the machine's load does not count). :func:`campaign` returns the count and the *classes* of
 failures: an internal error (E999, by where it was raised), a diagnostic without a span, an input over
 the time limit. tests/test_fuzz_campaign.py runs a sample in the default suite and a long campaign under
 ``-m slow``.
@@ -270,13 +270,13 @@ def run_one(kind: str, text: str, program: Path, world: Path, world_text: str | 
 
 
 def campaign(n: int, seed: int = 0, limit_s: float = 5.0, findings: Findings | None = None) -> Findings:
-    """Run ``n`` inputs from ``seed``; each over ``limit_s`` seconds is a finding."""
+    """Run ``n`` inputs from ``seed``; each over ``limit_s`` seconds of CPU time is a finding."""
     rng = random.Random(seed)
     found = findings or Findings()
     examples = _examples()
     generators = {world: Generator(rng, _names(world)) for _, world in examples}
     texts = {p: p.read_text(encoding="utf-8") for pair in examples for p in pair}
-    old = signal.signal(signal.SIGALRM, _alarm)
+    old = signal.signal(signal.SIGPROF, _alarm)
     try:
         for _ in range(n):
             program, world = rng.choice(examples)
@@ -292,8 +292,8 @@ def campaign(n: int, seed: int = 0, limit_s: float = 5.0, findings: Findings | N
                 kind, text = "world", rng.choice([mutate_tokens, mutate_numbers])(rng, texts[world])
             else:
                 kind, text, world_text = "program", texts[program], mutate_numbers(rng, texts[world])
-            start = time.perf_counter()
-            signal.setitimer(signal.ITIMER_REAL, limit_s)
+            start = time.process_time()
+            signal.setitimer(signal.ITIMER_PROF, limit_s)
             try:
                 result = run_one(kind, text, program, world, world_text)
                 classes = classify(result)
@@ -302,11 +302,11 @@ def campaign(n: int, seed: int = 0, limit_s: float = 5.0, findings: Findings | N
             except Exception as e:  # noqa: BLE001 - an escaped exception is a finding
                 classes = [f"escaped {type(e).__name__}"]
             finally:
-                signal.setitimer(signal.ITIMER_REAL, 0)
-            found.slowest = max(found.slowest, time.perf_counter() - start)
+                signal.setitimer(signal.ITIMER_PROF, 0)
+            found.slowest = max(found.slowest, time.process_time() - start)
             found.count += 1
             for cls in classes:
                 found.add(cls, (world_text or "") + "\n;;;\n" + text if world_text else text)
     finally:
-        signal.signal(signal.SIGALRM, old)
+        signal.signal(signal.SIGPROF, old)
     return found
