@@ -73,7 +73,7 @@ def resolve_urdf(spec: str, base_dir: Path, roots: tuple = ()) -> tuple[Path, st
         from .files import named_file_problem
 
         problem = named_file_problem(base_dir / spec, roots or (base_dir,))
-        if problem is not None:
+        if problem is not None and problem != "not found":
             raise RobotError(f"URDF file `{spec}`: {problem}".replace("\0", "\\0"))
         path = (base_dir / spec).resolve()
     if not path.is_file():
