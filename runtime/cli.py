@@ -82,7 +82,8 @@ def _whole(text: str, hi: int, what: str) -> int:
     except ValueError:
         v = 0
     if not 1 <= v <= hi:
-        raise argparse.ArgumentTypeError(f"expected a whole number of {what} from 1 to {hi}, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a whole number of {what}, at least 1 and at most {hi}, "
+                                         f"got {text!r}")
     return v
 
 

@@ -10,6 +10,7 @@ under the chamfer loop, EFFORT, SUPPRIMER-C, loops and conditions with correctio
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -112,7 +113,8 @@ def test_random_programs_conform_or_are_refused(seed, tmp_path):
     from test_lower_fuzz import WORLD, program
 
     path = tmp_path / "p.lmo"
-    path.write_text(f'(INIT-GEO "{WORLD}")\n' + program(seed), encoding="utf-8")
+    shutil.copy(WORLD, tmp_path / WORLD.name)  # INIT-GEO's world is read beside the program
+    path.write_text(f'(INIT-GEO "{WORLD.name}")\n' + program(seed), encoding="utf-8")
     r = compile_program(path, target="lm")
     if not r.ok:
         assert {d.code for d in r.diagnostics if d.is_error} <= {"E901", "E903"}, r.diagnostics

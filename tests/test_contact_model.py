@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -66,7 +67,8 @@ def test_an_oblique_push_moves_along_its_direction_and_what_is_stacked_follows()
 def test_several_contact_relations_are_sought_in_turn(tmp_path):
     """((face-F1 SUR face-B1) (face-F2 SUR face-B2)): the floor, then the wall keeping the floor."""
     path = tmp_path / "deux.lmo"
-    path.write_text(f'(INIT-GEO "{EXAMPLES / "annexe-a" / "annexe-a.lmw"}")\n'
+    shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
+    path.write_text('(INIT-GEO "annexe-a.lmw")\n'
                     "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
                     "(REALISER-S (r-robot SUR r1))\n(REALISER-C ((face-F1 SUR face-B1) (face-F2 SUR face-B2)))\n",
                     encoding="utf-8")
@@ -80,7 +82,8 @@ def test_several_contact_relations_are_sought_in_turn(tmp_path):
 
 def test_a_contact_the_kept_ones_forbid_is_an_error(tmp_path):
     path = tmp_path / "p.lmo"
-    path.write_text(f'(INIT-GEO "{EXAMPLES / "annexe-a" / "annexe-a.lmw"}")\n'
+    shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
+    path.write_text('(INIT-GEO "annexe-a.lmw")\n'
                     "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
                     "(REALISER-S (r-robot SUR r1))\n(REALISER-C (face-F1 SUR face-B1))\n"
                     "(REALISER-C (face-F3 SUR face-B1) (MAINTENIR (face-F1 SUR face-B1)))\n", encoding="utf-8")

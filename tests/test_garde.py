@@ -6,6 +6,7 @@ The IR, the LM (``armer``, a motion function returning 2) and their runs agree."
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -40,7 +41,8 @@ def test_a_contact_move_with_maintenir_watches_the_guards():
 
 def test_the_approach_watches_its_own_contact_and_the_guards_and_the_rest_waits_on_them(tmp_path):
     src = tmp_path / "p.lmo"
-    src.write_text(f'(INIT-GEO "{NEAR}")\n(SAISIR (r-robot SUR bloc.r-prise))\n'
+    shutil.copy(NEAR, tmp_path / NEAR.name)
+    src.write_text(f'(INIT-GEO "{NEAR.name}")\n(SAISIR (r-robot SUR bloc.r-prise))\n'
                    "(REALISER-S (r-robot (TRANSLAT (0 0 -1) 30)))\n(REALISER-S (r-robot SUR r-dessus))\n"
                    "(REALISER-S (r-robot SUR r-depart))\n"
                    "(REALISER-C (face-F1 SUR dessus) (GARDE (face-F1 SUR dessus)) (EFFORT ((Fz > 20))))\n",
@@ -89,7 +91,8 @@ def test_a_guard_fired_in_the_approach_skips_the_primitive(tmp_path):
     """The stop 5 mm nearer than the model says: the approach (to 2 mm of the contact) meets it; the guard
     is the contact itself, so (GARDE-ACTIVE) is true and the contact primitive does not run."""
     src = tmp_path / "p.lmo"
-    src.write_text(f'(INIT-GEO "{NEAR}")\n(SAISIR (r-robot SUR bloc.r-prise))\n'
+    shutil.copy(NEAR, tmp_path / NEAR.name)
+    src.write_text(f'(INIT-GEO "{NEAR.name}")\n(SAISIR (r-robot SUR bloc.r-prise))\n'
                    "(REALISER-S (r-robot (TRANSLAT (0 0 -1) 30)))\n(REALISER-S (r-robot SUR r-dessus))\n"
                    "(REALISER-S (r-robot SUR r-depart))\n"
                    "(REALISER-C (face-avant SUR face-butee) (GARDE (face-avant SUR face-butee)))\n"

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -28,7 +29,8 @@ def lmobj(*args: str, cwd: Path = ROOT, input: str | None = None, timeout: int =
 def tiny(tmp_path: Path, name: str = "p.lmo") -> Path:
     """A short program (one transfer, then FIN-GEO) on the cube's world: a run takes about a second."""
     path = tmp_path / name
-    path.write_text(f'(INIT-GEO "{CUBE_WORLD}")\n(REALISER-S (r-robot SUR r-au-dessus))\n(FIN-GEO)\n',
+    shutil.copy(CUBE_WORLD, tmp_path / CUBE_WORLD.name)
+    path.write_text(f'(INIT-GEO "{CUBE_WORLD.name}")\n(REALISER-S (r-robot SUR r-au-dessus))\n(FIN-GEO)\n',
                     encoding="utf-8")
     return path
 

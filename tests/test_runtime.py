@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -236,7 +237,8 @@ def test_random_programs_run_without_internal_errors(seed, tmp_path):
     from test_lower_fuzz import WORLD, program
 
     path = tmp_path / "p.lmo"
-    path.write_text(f'(INIT-GEO "{WORLD}")\n' + program(seed), encoding="utf-8")
+    shutil.copy(WORLD, tmp_path / WORLD.name)  # INIT-GEO's world is read beside the program
+    path.write_text(f'(INIT-GEO "{WORLD.name}")\n' + program(seed), encoding="utf-8")
     r = compile_program(path, target=None)
     if not r.ok:
         pytest.skip("the lowering refuses this one (E901/E903)")
@@ -301,8 +303,8 @@ def test_the_grasp_holds_rigidly_under_50_newtons():
 def test_a_transfer_into_an_obstacle_is_a_failure(tmp_path):
     """A REALISER-S that sends the held cube 10 mm into the wall it touches stops with exit 3 at the
     instruction (before, it ran "ok" with 212 N on the wrist)."""
-    program = (EX / "annexe-a" / "simplifie.lmo").read_text(encoding="utf-8").replace(
-        '(INIT-GEO "annexe-a.lmw")', f'(INIT-GEO "{EX / "annexe-a" / "annexe-a.lmw"}")')
+    program = (EX / "annexe-a" / "simplifie.lmo").read_text(encoding="utf-8")
+    shutil.copy(EX / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
     lines = program.splitlines()
     at = next(i for i, line in enumerate(lines) if line.startswith("(REALISER-C (face-F2 SUR face-B2)"))
     lines.insert(at + 2, "(REALISER-S (r-robot (TRANSLAT (-1 0 0) 10)))")
