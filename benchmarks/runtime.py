@@ -39,7 +39,7 @@ def _compile(path: str):
     from lmobj.compiler.pipeline import compile_program
 
     if path not in _compiled:
-        r = compile_program(ROOT / path, target=None)
+        r = compile_program(ROOT / path, target=None, allow=(ROOT / "examples",))  # variants/: the examples' worlds
         assert r.ok, r.diagnostics
         _compiled[path] = r
     return _compiled[path]

@@ -25,7 +25,7 @@ HERE = Path(__file__).resolve().parent / "runtime"
 
 
 def run(path: Path, tmp_path: Path, **options):
-    r = compile_program(path, target=None)
+    r = compile_program(path, target=None, allow=(EX,))  # tests/runtime/ programs use the examples' worlds
     assert r.ok, r.diagnostics
     return execute(r.ir, r.world, Options(**options), model_dir=tmp_path)
 
@@ -175,7 +175,7 @@ def test_effort_supprimer_c_and_model_files(tmp_path):
 
 def test_runtime_solve_on_the_run_time_model(tmp_path):
     """After a COND that may move the cube, (face-F1 SUR face-B1) is solved at run time."""
-    r = compile_program(HERE / "runtime-solve.lmo", target=None)
+    r = compile_program(HERE / "runtime-solve.lmo", target=None, allow=(EX,))
     assert any(type(n).__name__ == "RuntimeSolve" for n in r.ir.body)
     report = run(HERE / "runtime-solve.lmo", tmp_path)
     assert report.status == "ok", report.failure

@@ -319,7 +319,7 @@ PROGRAMS = sorted(EXAMPLES.glob("*/*.lmo")) + sorted((ROOT / "tests" / "conforma
 
 @pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_shipped_programs_pass_the_static_checks(path):
-    r = compile_program(path, target=None)
+    r = compile_program(path, target=None, allow=(EXAMPLES,))  # tests/runtime/ and variants/: the examples' worlds
     assert r.ok and r.diagnostics == [], [(d.code, d.span.location() if d.span else None, d.message)
                                           for d in r.diagnostics]
 
