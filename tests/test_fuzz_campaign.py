@@ -16,16 +16,14 @@ def _report(found: fuzzing.Findings) -> str:
     return "\n".join(f"{n} × {cls}\n    {found.examples[cls][:400]!r}" for cls, n in found.classes.most_common())
 
 
-def test_the_fuzzer_finds_what_it_looks_for():
-    """A fault injected in a pass is found and classified (the harness is not blind)."""
-    from lmobj.compiler import lower
+def test_the_fuzzer_finds_what_it_looks_for(monkeypatch):
+    """A fault injected in the checker is found and classified (the harness is not blind)."""
+    from lmobj.compiler import pipeline
 
-    original = lower._Lowerer.i_RealiserS
-    try:
-        lower._Lowerer.i_RealiserS = lambda self, ins: 1 / 0
-        found = fuzzing.campaign(8, seed=3)
-    finally:
-        lower._Lowerer.i_RealiserS = original
+    def broken(program, world, diags):
+        return 1 / 0
+    monkeypatch.setattr(pipeline, "check", broken)
+    found = fuzzing.campaign(8, seed=3)
     assert any(cls.startswith("E999 ZeroDivisionError") for cls in found.classes), found.classes
 
 
