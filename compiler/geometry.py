@@ -216,7 +216,9 @@ def plane_plane_line(p1, n1, p2, n2, *, eps: float = 1e-12):
     # Nearest point to p1 on both planes: p1 + a n1 + b n2 with the two plane equations.
     c = float(np.dot(n1, n2))
     h1, h2 = 0.0, float(np.dot(n2, p2 - p1))
-    det = nd * nd  # 1 - c² for unit normals, without its cancellation (nearly parallel planes)
+    det = 1.0 - c * c
+    if det <= 0.0:  # parallel to within rounding although their cross product is not quite zero
+        return None
     a = (h1 - c * h2) / det
     b = (h2 - c * h1) / det
     return p1 + a * n1 + b * n2, d

@@ -106,8 +106,14 @@ class Model:
     def move(self, motion_world: Pose | None) -> None:
         """The mover (tool and attached solids) moves by ``motion_world`` (None: to a pose known only at
         run time)."""
-        self.tool = None if motion_world is None or self.tool is None else \
-            concat(self.tool, motion_world).orthonormalized()
+        if motion_world is None or self.tool is None:
+            self.tool = None
+            return
+        tool = concat(self.tool, motion_world)
+        # a rotation solved from a drifted one doubles its drift: past rounding, take the nearest rotation
+        # (only then: re-orthonormalising an exact rotation would make exactly parallel faces not quite)
+        drifted = float(np.max(np.abs(tool.R.T @ tool.R - np.eye(3)))) > 1e-12
+        self.tool = tool.orthonormalized() if drifted else tool
 
     def place_tool(self, tool2world: Pose | None) -> None:
         self.tool = tool2world

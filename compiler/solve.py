@@ -321,7 +321,10 @@ def solve_one(rel: Rel) -> Single:
         n1, n2 = a.direction, b.direction
 
         def plane_centre():
-            lp, ld = plane_plane_line(a.point, n1, b.point, n2)
+            line = plane_plane_line(a.point, n1, b.point, n2)
+            if line is None:  # parallel to within rounding: a turn about the mover's own point
+                return a.point
+            lp, ld = line
             if a.real and a.polygon is not None:
                 return nearest_point_to_line_in_plane(a.polygon, lp, ld, n1, a.point)
             if a.real and a.disk_radius is not None:
