@@ -20,7 +20,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Sequence
 
-from .command import EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, entry, iterations
+from .command import EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, add_allow_path, entry, iterations
 from .diagnostics import Diagnostic, render_human, render_json
 from .files import OutputRefused, is_stdio, output_problem, write_atomically
 from .pipeline import PASSES, Result, check_program, check_world, compile_program, display_name
@@ -109,12 +109,12 @@ def _report(results: list[tuple[Path, Result]], fmt: str, quiet: bool, out: _Dia
     return EXIT_OK if all(r.ok for _, r in results) else EXIT_INPUT
 
 
-def _check_file(path: Path, world: Path | None, stop_after: str) -> Result:
+def _check_file(path: Path, world: Path | None, stop_after: str, allow: tuple[Path, ...] = ()) -> Result:
     if path.suffix.lower() == ".lmw":
-        return check_world(path)
+        return check_world(path, allow=allow)
     if stop_after in ("lower", "static"):  # the static checks need the IR: the lowering runs first
-        return compile_program(path, target=None, world=world, stop_after=stop_after)
-    return check_program(path, world=world, stop_after=stop_after)
+        return compile_program(path, target=None, world=world, stop_after=stop_after, allow=allow)
+    return check_program(path, world=world, stop_after=stop_after, allow=allow)
 
 
 def lmobjc_main(argv: Sequence[str] | None = None) -> int:
@@ -141,6 +141,7 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stop-after", choices=PASSES, default="static",
                         help="last pass to run (with --check; default: static, all of them; check: the front end "
                              "alone, without lowering)")
+    add_allow_path(parser)
     _add_diagnostics_options(parser)
     parser.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     parser.add_argument("--version", action="version", version=f"lmobjc {_version()}")
@@ -160,14 +161,14 @@ def lmobjc_main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"lmobjc: error: {e}\n")
         return EXIT_USAGE
     if args.check:
-        code = _report([(args.file, _check_file(args.file, args.world, args.stop_after))],
+        code = _report([(args.file, _check_file(args.file, args.world, args.stop_after, tuple(args.allow_path)))],
                        args.diagnostics_format, args.quiet, diags)
         return code if diags.close(inputs) else EXIT_INPUT
     # the files the output names (the world) are relative to where it goes (standard output: here)
     out_dir = output.parent if output is not None else Path.cwd()
     result = compile_program(args.file, target=args.target, world=args.world, emit_src=args.emit_src,
                              max_iterations=args.max_iterations,
-                             out_dir=out_dir)
+                             out_dir=out_dir, allow=tuple(args.allow_path))
     inputs.append(("world file", result.world_path))
     try:
         _check_output(output, "-o", inputs)  # the world INIT-GEO names is known now
@@ -207,6 +208,7 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
                          "on standard input)")
     p_check.add_argument("--world", type=Path, metavar="W.lmw", help="the world file of the programs (`-`: "
                          "standard input)")
+    add_allow_path(p_check)
     _add_diagnostics_options(p_check)
     p_check.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p_solve = sub.add_parser("solve", help="solve a situation against a world: the motion of its mover",
@@ -245,7 +247,7 @@ def lmobj_main(argv: Sequence[str] | None = None) -> int:
     if args.command == "solve":
         code = _solve(args, diags)
     else:
-        results = [(f, _check_file(f, args.world, "static")) for f in args.files]
+        results = [(f, _check_file(f, args.world, "static", tuple(args.allow_path))) for f in args.files]
         code = _report(results, args.diagnostics_format, args.quiet, diags)
     return code if diags.close(inputs) else EXIT_INPUT
 

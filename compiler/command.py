@@ -10,7 +10,9 @@ back (docs/architecture.md draws the layers).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 from typing import Callable
 
 #: 0 success (warnings allowed); 1 errors in the input (diagnostics printed); 2 usage errors; 3 a run-time
@@ -48,3 +50,18 @@ def entry(main: Callable[[], int]) -> None:
     except BrokenPipeError:
         code = EXIT_OK
     sys.exit(code)
+
+
+ALLOW_PATH_HELP = ("a folder the files a program or a world names (INIT-GEO, URDF, MAILLAGE) may also be in, "
+                   "besides the program's and the world's (repeatable)")
+
+
+def folder(text: str) -> Path:
+    """--allow-path: an existing folder."""
+    if "\0" in text or not os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a folder")
+    return Path(text)
+
+
+def add_allow_path(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-path", type=folder, action="append", default=[], metavar="DIR", help=ALLOW_PATH_HELP)

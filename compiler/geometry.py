@@ -48,6 +48,15 @@ class Pose:
     def quaternion(self) -> np.ndarray:
         return matrix_to_quaternion(self.R)
 
+    def orthonormalized(self) -> Pose:
+        """The same pose with ``R`` the rotation nearest to it (SVD): rounding errors of a long chain of
+        compositions would otherwise compound (a rotation solved from a drifted one doubles its drift)."""
+        U, _, Vt = np.linalg.svd(self.R)
+        R = U @ Vt
+        if np.linalg.det(R) < 0:  # pragma: no cover - only for a matrix far from any rotation
+            R = U @ np.diag([1.0, 1.0, -1.0]) @ Vt
+        return Pose(R, self.t)
+
     def inverse(self) -> Pose:
         return Pose(self.R.T, -self.R.T @ self.t)
 
@@ -208,6 +217,8 @@ def plane_plane_line(p1, n1, p2, n2, *, eps: float = 1e-12):
     c = float(np.dot(n1, n2))
     h1, h2 = 0.0, float(np.dot(n2, p2 - p1))
     det = 1.0 - c * c
+    if det <= 0.0:  # parallel to within rounding although their cross product is not quite zero
+        return None
     a = (h1 - c * h2) / det
     b = (h2 - c * h1) / det
     return p1 + a * n1 + b * n2, d

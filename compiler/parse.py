@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import gc
-import math
 import re
 import threading
 from contextlib import contextmanager
@@ -35,6 +34,7 @@ from . import ast
 from .diagnostics import Diagnostics, Label
 from .names import did_you_mean, fold_accents
 from .source import SourceFile, Span
+from .limits import MAX_MAGNITUDE, in_range
 
 
 
@@ -442,8 +442,9 @@ class _Builder(Transformer):
     def _number(self, tok: Token) -> ast.Number:
         value = float(tok)
         span = self._tspan(tok)
-        if not math.isfinite(value):
-            self.diags.error("E012", f"number `{tok}` is too large", span)
+        if not in_range(value):
+            self.diags.error("E012", f"number `{tok}` is out of range", span,
+                             notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
             value = 0.0
         return ast.Number(value, str(tok), span=span)
 

@@ -29,8 +29,10 @@ import numpy as np
 
 from . import ast
 from .diagnostics import Diagnostics, Label, LanguageError, Diagnostic, Severity
+from .files import named_file_problem
 from .geometry import Pose, axis_angle_to_matrix, concat, newell_normal
 from .names import did_you_mean, name_key
+from .limits import MAX_MAGNITUDE, MIN_DIRECTION, MIN_LENGTH, in_range, range_message
 from .robot import DEFAULT_URDF, RobotDescription, RobotError, describe_robot, resolve_urdf
 from .source import SourceFile, Span
 
@@ -39,6 +41,7 @@ TOL_MM = 1e-6
 # aliases the finished geometry of what they name.
 _EDGE_ENDS, _FACES_FROM_EDGES, _ALIASES = 0, 1, 2
 DEFAULT_UNCERTAINTY = (1.0, 1.0)  # mm, degrees (docs/world.md, INCERTITUDE)
+MAX_UNCERTAINTY_DEG = 180.0  # an orientation uncertainty beyond a half turn means nothing
 DEFAULT_MAX_ITERATIONS = 100  # a TANTQUE stops the program after this many iterations
 MAX_MAX_ITERATIONS = 1_000_000
 DEFAULT_COLLISION = 30.0  # N: twice the contact threshold of the contact functions (15 N, thesis §4.3.1)
@@ -167,12 +170,13 @@ class Robot:
     initial_config_span: Span | None
     base_dir: Path
     span: Span | None
+    roots: tuple = ()  # the folders its URDF may be in (the world's, the program's, --allow-path)
 
     @cached_property
     def description(self) -> RobotDescription:
         """Joints and limits from the URDF; raises :class:`LanguageError` (E403) when unusable."""
         try:
-            path, default_link = resolve_urdf(self.urdf_spec, self.base_dir)
+            path, default_link = resolve_urdf(self.urdf_spec, self.base_dir, self.roots or (self.base_dir,))
             return describe_robot(path, self.tool_link or default_link)
         except RobotError as e:
             raise LanguageError(Diagnostic(Severity.ERROR, "E403", str(e), self.urdf_span or self.span,
@@ -273,16 +277,19 @@ def default_world(base_dir: Path) -> World:
     return build_world(None, diags, base_dir=base_dir)
 
 
-def build_world(wf: ast.WorldFile | None, diags: Diagnostics, *, base_dir: Path) -> World:
-    builder = _WorldBuilder(wf, diags, base_dir)
+def build_world(wf: ast.WorldFile | None, diags: Diagnostics, *, base_dir: Path,
+                roots: tuple[Path, ...] = ()) -> World:
+    """``roots``: the folders, besides ``base_dir`` (the world's), that its URDF and meshes may be in."""
+    builder = _WorldBuilder(wf, diags, base_dir, roots)
     return builder.build()
 
 
 class _WorldBuilder:
-    def __init__(self, wf: ast.WorldFile | None, diags: Diagnostics, base_dir: Path):
+    def __init__(self, wf: ast.WorldFile | None, diags: Diagnostics, base_dir: Path, roots: tuple[Path, ...] = ()):
         self.wf = wf
         self.diags = diags
         self.base_dir = base_dir
+        self.roots = (base_dir, *roots)
         self.entities: list[Entity] = []
         self.scopes: dict[tuple[str, ...], dict[str, Entity]] = {}  # owner path -> local key -> entity
         self.pending: list = []  # (phase, callback): run once every name is declared, by phase
@@ -322,13 +329,20 @@ class _WorldBuilder:
     def unit(self, e: ast.Expr, what: str) -> np.ndarray:
         v = self.vec(e)
         n = float(np.linalg.norm(v))
-        if n < 1e-12:
+        if n <= MIN_DIRECTION:
             raise self._error("E601", f"{what} is the zero vector", e.span)
         if abs(n - 1.0) > 1e-6 and what in ("the normal", "the quaternion"):
             self.diags.warning("W001", f"{what} has length {n:g}; it is normalised", e.span)
         return v / n
 
     def _const(self, e: ast.Expr):
+        v = self._fold(e)
+        if not in_range(v):
+            raise self._error("E601", range_message(v), e.span,
+                              notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
+        return v
+
+    def _fold(self, e: ast.Expr):
         if isinstance(e, ast.Number):
             return float(e.value)
         if isinstance(e, ast.VectorLit):
@@ -370,7 +384,7 @@ class _WorldBuilder:
     def _quaternion(self, q: tuple[ast.Expr, ...], span: Span) -> np.ndarray:
         v = np.array([self.num(c) for c in q])
         n = float(np.linalg.norm(v))
-        if n < 1e-12:
+        if n <= MIN_DIRECTION:
             raise self._error("E601", "the quaternion is zero", span)
         if abs(n - 1.0) > 1e-6:
             self.diags.warning("W001", f"the quaternion has length {n:g}; it is normalised", span)
@@ -414,8 +428,11 @@ class _WorldBuilder:
                         continue
                     seen_unc = form
                     pos, ang = self.num(form.position), self.num(form.angle)
-                    if pos < 0 or ang < 0:
-                        raise self._error("E601", "uncertainties cannot be negative", form.span)
+                    if not (pos > 0 and 0 < ang <= MAX_UNCERTAINTY_DEG):
+                        raise self._error("E601", "uncertainties are a distance above 0 mm and an angle above 0 "
+                                          f"and at most {MAX_UNCERTAINTY_DEG:g} degrees", form.span,
+                                          help="contact searches go 2 × INCERTITUDE past the modelled contact: "
+                                               "they need a distance to search")
                     uncertainty = (pos, ang)
                 elif isinstance(form, ast.WLoopBound):
                     if seen_bound is not None:
@@ -501,7 +518,7 @@ class _WorldBuilder:
                       tool_frame_span, tool_frame_span is None, names=(name, tool_frame_name), pose=tool_frame_pose)
         self._declare(frame)
         return Robot(tool_solid, frame, urdf, urdf_span, link, tcp or Pose.identity(), base, init, init_span,
-                     self.base_dir, span)
+                     self.base_dir, span, self.roots)
 
     # -- solids ------------------------------------------------------------------------------------
     def _solid(self, form: ast.WSolid) -> None:
@@ -525,9 +542,16 @@ class _WorldBuilder:
                 fixed = flag
             elif isinstance(item, ast.WMesh):
                 mesh = (self.base_dir / item.path.value)
-                if not mesh.is_file():
-                    self.diags.warning("W005", f"mesh file `{item.path.value}` not found", item.path.span,
+                problem = named_file_problem(mesh, self.roots)
+                shown = item.path.value.replace("\0", "\\0")
+                if problem is not None and "outside" in problem:
+                    self.diags.error("E607", f"mesh file `{shown}`: {problem}", item.path.span)
+                    mesh = None
+                elif problem is not None:  # the run shows the solid's own shapes instead
+                    self.diags.warning("W005", f"mesh file `{shown}` not found" if problem == "not found" else
+                                       f"mesh file `{shown}`: {problem}", item.path.span,
                                        notes=["the mesh is only used for display"])
+                    mesh = None
         name = form.name.text
         solid = Solid(Kind.SOLIDE, name, (name_key(name),), None, form.name.span, False,
                       names=(name,), is_fixed=bool(fixed), pose=pose or Pose.identity(), mesh=mesh)
@@ -571,8 +595,9 @@ class _WorldBuilder:
             if len(dims.values) != 3:
                 raise self._error("E014", f"DIMENSIONS needs 3 values (dx dy dz), found {len(dims.values)}", dims.span)
             size = tuple(self.num(v) for v in dims.values)
-            if min(size) <= 0:
-                raise self._error("E601", "box dimensions must be positive", dims.span)
+            if min(size) < MIN_LENGTH:
+                raise self._error("E601", "box dimensions must be positive", dims.span,
+                                  notes=(f"the smallest dimension is {MIN_LENGTH:g} mm",))
             comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                              shape="BOITE", pose=c2s, size=size)
             if self._declare(comp):
@@ -580,8 +605,9 @@ class _WorldBuilder:
             return comp
         if form.kind == "CYLINDRE":
             r, h = self.num(items[ast.WRadius].value), self.num(items[ast.WHeight].value)
-            if r <= 0 or h <= 0:
-                raise self._error("E601", "cylinder radius and height must be positive", form.span)
+            if r < MIN_LENGTH or h < MIN_LENGTH:
+                raise self._error("E601", "cylinder radius and height must be positive", form.span,
+                                  notes=(f"the smallest radius or height is {MIN_LENGTH:g} mm",))
             comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                              shape="CYLINDRE", pose=c2s, size=(r, h))
             if self._declare(comp):
@@ -765,7 +791,7 @@ class _WorldBuilder:
             self._declare(Frame(**dict(common, kind=Kind.REPERE), pose=self.pose(d.pose)))
         elif isinstance(d, ast.WVector):
             v = self.vec(d.value)
-            if np.linalg.norm(v) < 1e-12:
+            if np.linalg.norm(v) <= MIN_DIRECTION:
                 raise self._error("E601", f"vector `{name}` is zero", d.value.span)
             self._declare(Vector(**dict(common, kind=Kind.VECTEUR), value=v))
         elif isinstance(d, ast.WAlias):
@@ -866,8 +892,8 @@ class _WorldBuilder:
         configs = [e for e in world.entities if isinstance(e, Config)]
         robot = world.robot
         init = robot.initial_config
-        if not configs and init is None:
-            return
+        if not configs and init is None and robot.urdf_spec == DEFAULT_URDF:
+            return  # the built-in arm is known good; any other URDF is read here, not first when lowering
         try:
             desc = robot.description
         except LanguageError as e:

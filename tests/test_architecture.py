@@ -17,12 +17,12 @@ from conftest import ROOT
 #: the command layer: argument parsing, exit statuses, what goes to standard output. Nothing below imports it.
 COMMANDS = {"lmobj.compiler.cli", "lmobj.compiler.solve_command", "lmobj.runtime.cli", "lmobj.runtime.__main__"}
 
-#: what the runtime may import from the compiler: the IR, the world model, the situations (solve), the
+#: what the runtime may import from the compiler: the IR, the world model, the situations and the solver (situations, solve, nearest), the
 #: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, convex pieces, spans,
 #: diagnostics, names, files, what the commands share). Never a pass (parse, check, lower, the static
 #: checks, the contact parameters): the IR carries what they decided.
 RUNTIME_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
-    "ir", "world", "solve", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
+    "ir", "world", "situations", "solve", "nearest", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
     "diagnostics", "names", "files", "command", "convex")}
 #: ... and these, only from these runtime modules: reading a ``.lmo`` compiles it (the command too, for its
 #: inputs); ``python -m lmobj.runtime``
