@@ -12,6 +12,7 @@ from hypothesis_profiles import examples
 from conftest import example_programs, example_worlds
 from lmobj.compiler import ast
 from lmobj.compiler.diagnostics import Diagnostics, render_human
+from lmobj.compiler.limits import MAX_MAGNITUDE
 from lmobj.compiler.names import fold_accents
 from lmobj.compiler.parse import parse_program, parse_world
 from lmobj.compiler.printer import format_program, format_world
@@ -52,7 +53,9 @@ names_text = st.builds(
     st.one_of(st.none(), st.text(alphabet=string.ascii_lowercase, min_size=1, max_size=5)),
 ).filter(_is_name)
 names = names_text.map(lambda t: ast.Name(t, span=None))
-numbers = st.floats(allow_nan=False, allow_infinity=False, width=64).map(lambda v: ast.Number(v, span=None))
+# the numbers a program may write: finite, at most 1e9 in magnitude (compiler/limits.py; E012 beyond)
+numbers = st.floats(min_value=-MAX_MAGNITUDE, max_value=MAX_MAGNITUDE, allow_nan=False, allow_infinity=False,
+                    width=64).map(lambda v: ast.Number(v, span=None))
 S = dict(span=None)
 
 
