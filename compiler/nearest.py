@@ -138,6 +138,16 @@ def angle(q) -> float:
     return 2.0 * math.atan2(s, abs(q[0]))
 
 
+
+def _largest_column(m00: float, m01: float, m02: float, m11: float, m12: float, m22: float) -> tuple:
+    """The column of a symmetric 3×3 matrix with the largest diagonal entry (for a rank-1 matrix, or
+    the adjugate of a rank-2 one, it lies along the matrix's single direction)."""
+    if m00 >= m11 and m00 >= m22:
+        return (m00, m01, m02)
+    if m11 >= m22:
+        return (m01, m11, m12)
+    return (m02, m12, m22)
+
 def _psd3(a, tau):
     """Rank, pseudo-inverse and orthonormal null vectors of a symmetric positive semi-definite 3 × 3
     matrix (nested sequences); eigenvalues below ``tau`` count as zero. Closed forms: the adjugate for
@@ -161,22 +171,10 @@ def _psd3(a, tau):
                    (c02 / det, c12 / det, c22 / det)), []
     if c2 > tau * tr:  # the middle one is about c₂ / tr
         # the adjugate of a rank-2 matrix is λ₁λ₂ n nᵀ: its largest column is along the null vector
-        if c00 >= c11 and c00 >= c22:
-            n = (c00, c01, c02)
-        elif c11 >= c22:
-            n = (c01, c11, c12)
-        else:
-            n = (c02, c12, c22)
-        n = _unit(n)
+        n = _unit(_largest_column(c00, c01, c02, c11, c12, c22))
         P = tuple(tuple((tr * ((i == j) - n[i] * n[j]) - a[i][j]) / c2 for j in range(3)) for i in range(3))
         return 2, P, [n]
-    if a00 >= a11 and a00 >= a22:
-        u = (a00, a01, a02)
-    elif a11 >= a22:
-        u = (a01, a11, a12)
-    else:
-        u = (a02, a12, a22)
-    u = _unit(u)
+    u = _unit(_largest_column(a00, a01, a02, a11, a12, a22))
     lam = a00 * u[0] * u[0] + a11 * u[1] * u[1] + a22 * u[2] * u[2] + \
         2.0 * (a01 * u[0] * u[1] + a02 * u[0] * u[2] + a12 * u[1] * u[2])
     P = tuple(tuple(u[i] * u[j] / lam for j in range(3)) for i in range(3))
