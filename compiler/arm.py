@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from functools import lru_cache
 
 import numpy as np
@@ -218,22 +219,21 @@ class Arm:
 
 # -- paths -----------------------------------------------------------------------------------------
 
-def slerp_poses(a: Pose, b: Pose, n: int) -> list[Pose]:
-    """``n`` poses from ``a`` (excluded) to ``b`` (included) on the straight line."""
+def slerp_poses(a: Pose, b: Pose, n: int) -> Iterator[Pose]:
+    """``n`` poses from ``a`` (excluded) to ``b`` (included) on the straight line, one at a time: a path to
+    a target a kilometre away stops at the first pose out of reach, without making the billions after it."""
     qa, qb = a.quaternion(), b.quaternion()
     if float(np.dot(qa, qb)) < 0:
         qb = -qb
     dot = min(1.0, float(np.dot(qa, qb)))
     theta = math.acos(dot)
-    out = []
     for i in range(1, n + 1):
         s = i / n
         if theta < 1e-9:
             q = qa
         else:
             q = (math.sin((1 - s) * theta) * qa + math.sin(s * theta) * qb) / math.sin(theta)
-        out.append(Pose.from_quaternion(q, (1 - s) * a.t + s * b.t))
-    return out
+        yield Pose.from_quaternion(q, (1 - s) * a.t + s * b.t)
 
 
 def pose_steps(a: Pose, b: Pose, step_mm: float, step_deg: float) -> int:

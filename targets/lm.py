@@ -428,9 +428,10 @@ class _Writer:
         for name in n.corrects:  # the fixed side is where the correction found it
             f = self.solid(name)
             self.say(f"{f} := ROBOT * (INVERSE({before}) * {f}) ;")
-        if not known:
+        if not known:  # a zero direction or amplitude read at run time moves nothing and sets no speed
             self.indent -= 1
             self.say("FINSI ;")
+            self.forget_settings()
 
     def n_RuntimeSolve(self, n: ir.RuntimeSolve) -> None:
         self.diagnostics.append(Diagnostic(

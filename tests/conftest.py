@@ -2,10 +2,11 @@
 dependency versions in the test run's header, and the Hypothesis profiles.
 
 Hypothesis runs derandomized by default (profile `derandomized`: the same examples on every run, so the suite
-passes or fails by the code, not by luck). The `random` profile draws fresh random examples, ten times as many
-(see `examples`): `LMOBJ_HYPOTHESIS=random python -m pytest` (or `--hypothesis-profile=random`). The tests
-marked `slow` are left out of the default run (pyproject.toml: `-m "not slow"`); `-m slow` runs them alone,
-under the `random` profile unless a profile is named.
+passes or fails by the code, not by luck). The tests marked `slow` are left out of the default run
+(pyproject.toml: `-m "not slow"`); `-m slow` runs them alone, under the `thorough` profile (still
+derandomized, ten times as many examples: see `examples`) unless a profile is named. The `random` profile
+draws fresh random examples, as many as `thorough`, for exploration: `LMOBJ_HYPOTHESIS=random python -m
+pytest -m slow` (or `--hypothesis-profile=random`); a case it finds becomes a named regression test.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import pytest
 from hypothesis import settings
-from hypothesis_profiles import RANDOM
+from hypothesis_profiles import THOROUGH
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -53,7 +54,7 @@ def pytest_configure(config):
     # after Hypothesis's own plugin has loaded a profile named by --hypothesis-profile
     if _asks_for_slow(config) and not config.getoption("hypothesis_profile", None) \
             and "LMOBJ_HYPOTHESIS" not in os.environ:
-        settings.load_profile(RANDOM)
+        settings.load_profile(THOROUGH)
 
 
 @pytest.fixture(scope="session", autouse=True)

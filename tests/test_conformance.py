@@ -109,15 +109,30 @@ def test_every_program_conforms(program, seed, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(12))
 def test_random_programs_conform_or_are_refused(seed, tmp_path):
-    """Whatever the IR runs, the LM runs the same way — or the compiler refused to write it (E901)."""
-    from test_lower_fuzz import WORLD, program
+    """Whatever the IR runs, the LM runs the same way — or the compiler refused it: E901/E903 (the LM
+    cannot say it) or a static check (E951–E953: it would fail on the robot)."""
+    from test_lower_fuzz import STATIC, WORLD, program
 
     path = tmp_path / "p.lmo"
     shutil.copy(WORLD, tmp_path / WORLD.name)  # INIT-GEO's world is read beside the program
     path.write_text(f'(INIT-GEO "{WORLD.name}")\n' + program(seed), encoding="utf-8")
     r = compile_program(path, target="lm")
     if not r.ok:
-        assert {d.code for d in r.diagnostics if d.is_error} <= {"E901", "E903"}, r.diagnostics
-        pytest.skip("the LM target refuses this one")
+        assert {d.code for d in r.diagnostics if d.is_error} <= {"E901", "E903", *STATIC}, r.diagnostics
+        pytest.skip("the compiler refuses this one")
     ir, lm = run_both(path, tmp_path, uncertainty=(1.0, 1.0), seed=seed)
     assert_conform(ir, lm)
+
+
+@pytest.mark.slow
+def test_most_random_programs_are_run_not_refused(tmp_path):
+    """The test above compares what it runs: at least half of its twelve programs compile (7 measured)."""
+    from test_lower_fuzz import WORLD, program
+
+    shutil.copy(WORLD, tmp_path / WORLD.name)
+    compiled = 0
+    for seed in range(12):
+        path = tmp_path / f"p{seed}.lmo"
+        path.write_text(f'(INIT-GEO "{WORLD.name}")\n' + program(seed), encoding="utf-8")
+        compiled += compile_program(path, target="lm").ok
+    assert compiled >= 6, compiled

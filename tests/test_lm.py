@@ -209,6 +209,9 @@ LOOPS = """(INIT-GEO "annexe-a.lmw")
       (SINON (REALISER-S (r-robot (TRANSLAT (0 0 -1) 5)))))
 (COND ((Fz > 1) (REALISER-S (r-robot (TRANSLAT (0 0 -1) 5))))
       (SINON (CORRIGER (face-F1 SUR face-B1) (SUIVANT (0 0 -1)) (AMPLITUDE 0.5))))
+(REALISER-S (r-robot (TRANSLAT (0 0 -1) 5)))
+(CORRIGER (face-F1 SUR face-B1) (SUIVANT (Fx Fy 0)) (AMPLITUDE 0.5))
+(CORRIGER (face-F1 SUR face-B1) (SUIVANT (0 0 -1)) (AMPLITUDE 0.5))
 (LACHER (r-robot SUR r3))
 """
 
@@ -217,7 +220,8 @@ LOOPS = """(INIT-GEO "annexe-a.lmw")
 def test_every_move_runs_at_its_own_speed_on_every_path(program, tmp_path):
     """A correction in the second iteration of a loop, or in a SINON branch after a transfer, must not
     run at the transfer's speed (the old writer remembered the last VITESSE it printed, whatever the
-    path): every move is reached with one speed and one mode only."""
+    path), nor a correction after one whose direction, read at run time, may be zero (it moves nothing
+    and sets no speed): every move is reached with one speed and one mode only."""
     if program == "loops":
         program = tmp_path / "loops.lmo"
         program.write_text(LOOPS, encoding="utf-8")
@@ -233,7 +237,7 @@ def test_every_move_runs_at_its_own_speed_on_every_path(program, tmp_path):
         lines = text.splitlines()
         corrections = [n for n, line in enumerate(lines, start=1) if "DEPLACER ROBOT DE TRANSLAT(VECT(0.000000, "
                        "0.000000, -1.000000), 0.500000)" in line]
-        assert len(corrections) == 4 and all(states[n] == {(0.05, "CARTESIEN")} for n in corrections)
+        assert len(corrections) == 5 and all(states[n] == {(0.05, "CARTESIEN")} for n in corrections)
 
 
 # -- the sign rule ---------------------------------------------------------------------------------

@@ -330,3 +330,20 @@ def test_the_checks_are_deterministic(tmp_path):
     a = [(d.code, d.message, d.notes) for d in compile_(tmp_path, text).diagnostics]
     b = [(d.code, d.message, d.notes) for d in compile_(tmp_path, text).diagnostics]
     assert a == b and [c for c, _, _ in a] == ["E952", "E951"]
+
+
+def test_a_straight_line_to_a_far_target_stops_at_the_first_pose_out_of_reach(tmp_path):
+    """Found by the fuzz campaign: a grasp frame at y = -1e9 mm made the reach check build the 2e8 poses of
+    the straight line before solving the first (over a minute). The poses come one at a time now."""
+    from lmobj.compiler.arm import slerp_poses
+
+    poses = slerp_poses(Pose.identity(), Pose(np.eye(3), np.array([0.0, -1e9, 0.0])), 10 ** 12)
+    assert np.allclose(next(poses).t, [0.0, -1e-3, 0.0])  # a list of 10**12 poses would never be made
+    world = (EXAMPLES / "bas-niveau" / "bas-niveau.lmw").read_text(encoding="utf-8")
+    assert "(REPERE r-prise (0 0 15) (0 1 0 0))" in world
+    (tmp_path / "bas-niveau.lmw").write_text(world.replace("(REPERE r-prise (0 0 15)", "(REPERE r-prise (0 -1e9 15)"),
+                                             encoding="utf-8")
+    program = tmp_path / "bas-niveau.lmo"
+    program.write_text((EXAMPLES / "bas-niveau" / "bas-niveau.lmo").read_text(encoding="utf-8"), encoding="utf-8")
+    r = compile_program(program, target="lm")
+    assert {d.code for d in r.diagnostics if d.is_error} == {"E951"}, r.diagnostics
