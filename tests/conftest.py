@@ -80,3 +80,14 @@ def example_programs() -> list[Path]:
 
 def example_worlds() -> list[Path]:
     return sorted(EXAMPLES.glob("*/*.lmw"))
+
+
+def sampled(values, keep) -> list:
+    """A parametrized test's values: those ``keep(value)`` accepts run in the default suite, a representative
+    sample; the others are marked ``slow`` and run in CI's second step (``-m slow``) with the long trials.
+    A tuple value is the arguments of several parameters."""
+    out = []
+    for v in values:
+        args = v if isinstance(v, tuple) else (v,)
+        out.append(v if keep(v) else pytest.param(*args, marks=pytest.mark.slow))
+    return out

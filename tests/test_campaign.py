@@ -72,6 +72,7 @@ def test_trials_write_one_campaign_report_and_keep_the_seed(tmp_path):
     assert "trials: 3/3" in r.stderr
 
 
+@pytest.mark.slow
 def test_the_report_is_the_same_whatever_the_jobs(tmp_path):
     prog = tiny(tmp_path)
     reports = []
@@ -108,6 +109,7 @@ def test_campaign_usage_errors(args, message, tmp_path):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_failed_trials_are_recorded_and_located(tmp_path):
     rec = tmp_path / "failures"
     out = tmp_path / "r.json"

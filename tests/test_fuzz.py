@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
-from conftest import example_programs, example_worlds
+from conftest import example_programs, example_worlds, sampled
 from lmobj.compiler.pipeline import Result, check_program, check_world
 from lmobj.compiler.source import SourceFile
 
@@ -67,6 +67,8 @@ def test_arbitrary_text(data):
 
 
 EXAMPLES = example_programs() + example_worlds()
+#: the default suite mutates and cuts these (a program with control flow, one with contacts, a world); -m slow all
+SAMPLE = sampled(EXAMPLES, lambda p: p.name in ("goujon.lmo", "simplifie.lmo", "annexe-a.lmw"))
 
 
 def mutate(tokens: list[str], ops, rng_tokens) -> list[str]:
@@ -94,7 +96,7 @@ operations = st.lists(st.tuples(st.sampled_from(["delete", "insert", "swap", "du
                       min_size=1, max_size=4)
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+@pytest.mark.parametrize("path", SAMPLE, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_mutations_of_examples(path):
     tokens = TOKEN.findall(path.read_text(encoding="utf-8"))
 
@@ -127,7 +129,7 @@ def _truncations(path, every: int):
                 assert result.program.instructions == full.program.instructions[:n]
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+@pytest.mark.parametrize("path", SAMPLE, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_truncations_of_examples(path):
     _truncations(path, every=23)
 
@@ -154,6 +156,7 @@ def test_deep_nesting_is_a_diagnostic(text):
     assert "E017" in [d.code for d in result.diagnostics]
 
 
+@pytest.mark.slow
 def test_cli_on_mutated_examples(tmp_path):
     """The real command on a sample of broken inputs: exit 0 or 1, never a traceback, and every
     diagnostic's first line is `file:line:col: severity[code]: message`."""

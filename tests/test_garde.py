@@ -11,7 +11,7 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, sampled
 from lmobj.compiler import ir
 from lmobj.compiler.pipeline import compile_program
 from lmobj.targets.ir import load as load_ir
@@ -72,7 +72,7 @@ def test_unguarded_instructions_are_unchanged():
     assert all(not n.guards for n in program.body if isinstance(n, ir.Contact))
 
 
-@pytest.mark.parametrize("world,fired", [(NEAR, True), (FAR, False)], ids=["wall-near", "wall-far"])
+@pytest.mark.parametrize("world,fired", sampled([(NEAR, True), (FAR, False)], lambda v: v[1]), ids=["wall-near", "wall-far"])
 def test_the_guard_stops_the_push_and_the_program_reads_it(world, fired, tmp_path):
     """Near: the block's side meets the wall 5 mm into the push (2.5 mm of y): the push stops there and
     the program, reading (GARDE-ACTIVE), backs off 5 mm; far: the push reaches the stop (8 mm, 4 mm)."""

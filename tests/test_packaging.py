@@ -92,6 +92,7 @@ def _venv_seeing_our_dependencies(env_dir: Path) -> Path:
     return py
 
 
+@pytest.mark.slow  # a venv and a pip install: CI's second step
 def test_wheel_in_a_fresh_venv(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     # The venv sees the dependencies already installed here, so the test needs no download, but the

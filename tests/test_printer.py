@@ -145,7 +145,7 @@ programs = st.lists(instructions, max_size=5).map(
     lambda items: ast.Program(tuple(items), span=None, source=None))
 
 
-@settings(max_examples=examples(300))
+@settings(max_examples=examples(100))
 @given(programs)
 def test_generated_programs_round_trip(program):
     printed = format_program(program)

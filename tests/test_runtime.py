@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import sampled
 from lmobj.compiler.geometry import Pose, concat
 from lmobj.compiler.pipeline import compile_program
 from lmobj.runtime.executor import Options
@@ -45,8 +46,9 @@ def corner_error(report) -> tuple[float, float]:
     return error(pose(report.true_final["bloc"]), concat(Pose.from_translation([20, 20, 20]), coin))
 
 
-@pytest.mark.parametrize("program", ["simplifie", "planifie"])
-@pytest.mark.parametrize("uncertainty,seed", [((0.0, 0.0), 0), ((1.0, 1.0), 0), ((1.0, 1.0), 1)])
+@pytest.mark.parametrize("program,uncertainty,seed", sampled(
+    [(p, u, s) for p in ("simplifie", "planifie") for u, s in (((0.0, 0.0), 0), ((1.0, 1.0), 0), ((1.0, 1.0), 1))],
+    lambda v: v in (("simplifie", (1.0, 1.0), 0), ("planifie", (1.0, 1.0), 1))))
 def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
     report = run(EX / "annexe-a" / f"{program}.lmo", tmp_path, uncertainty=uncertainty, seed=seed)
     assert report.status == "ok", report.failure
@@ -58,7 +60,7 @@ def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
     assert dist < 0.5 and ang < 0.5, (dist, ang)
 
 
-@pytest.mark.parametrize("seed,corrected", [(0, True), (1, False), (3, True)])
+@pytest.mark.parametrize("seed,corrected", sampled([(0, True), (1, False), (3, True)], lambda v: v[0] != 3))
 def test_goujon_inserts_the_peg_under_uncertainty(seed, corrected, tmp_path):
     """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 1 close enough to go in at once."""
     report = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=seed)
@@ -195,6 +197,7 @@ def test_sensor_noise_is_seeded(tmp_path):
     assert np.std([r[4] for r in a.trace[:20]]) > 0.1 and all(r[4] == 0 for r in quiet.trace[:20])
 
 
+@pytest.mark.slow  # the campaign tests of test_campaign.py run in the default suite
 def test_trials_print_a_success_table():
     p = subprocess.run([sys.executable, "-m", "lmobj.runtime", "run", str(EX / "cube" / "cube.lmo"), "--trials", "2",
                         "--uncertainty", "1,1"], capture_output=True, text=True)
@@ -230,7 +233,7 @@ def test_friction_opposes_sliding_in_the_sensor_reading():
     assert np.all(np.abs(fx) <= 0.3 * np.abs(fz) * 1.2)  # Coulomb: |Ft| ≤ µ |Fn|, µ = 0.3
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", sampled(range(8), lambda s: s in (0, 3)))
 def test_random_programs_run_without_internal_errors(seed, tmp_path):
     """The lowering fuzz's random programs (contacts, corrections, loops, saves) under uncertainty: each
     runs to its end or stops with a located RunFailure — never another exception."""
