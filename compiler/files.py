@@ -18,6 +18,9 @@ the command line are the user's choice; they are read up to the same size (:func
 - a folder is refused, and so is a file that is one of the command's inputs (the same file, by
   :func:`os.path.samefile`, whatever the path that names it).
 
+An output that is written over time, by its name (a recording), is a :class:`Replacement`: the same
+temporary file, renamed over the target once it is complete (or removed).
+
 :func:`output_problem` checks the same rules, and that the output's folder exists, before a command does
 any work: its answer is a usage error.
 """
@@ -121,17 +124,20 @@ def write_atomically(path: Path | str, text: str | bytes, *, inputs: Iterable[In
     _replace(target, data, st)
 
 
-def _replace(target: str, data: bytes, st: os.stat_result | None) -> None:
+def _temporary(target: str) -> tuple[int, str]:
+    """A new temporary file beside ``target``, ``.NAME.XXXXXXXX.tmp``: its descriptor and path."""
     folder, name = os.path.split(target)
     for _ in range(100):
         tmp = os.path.join(folder, f".{name}.{secrets.token_hex(4)}.tmp")
         try:  # mode 0666 less the umask, as any new file
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
-            break
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666), tmp
         except FileExistsError:
             continue
-    else:
-        raise FileExistsError(17, "cannot make a temporary file", folder)
+    raise FileExistsError(17, "cannot make a temporary file", folder)
+
+
+def _replace(target: str, data: bytes, st: os.stat_result | None) -> None:
+    fd, tmp = _temporary(target)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
@@ -151,6 +157,54 @@ def _replace(target: str, data: bytes, st: os.stat_result | None) -> None:
         except OSError:
             pass
         raise
+
+
+class Replacement:
+    """An output that something else writes over time, by its name (a Rerun recording's file sink),
+    by the rules of :func:`write_atomically`: :attr:`path` is the file to write — a temporary file beside
+    the target, or, for a device or a FIFO, the target itself —; :meth:`commit` renames it over the
+    target (which keeps its mode), :meth:`discard` removes it: until one is done the target is as it was.
+    Raises ``OSError`` as :func:`write_atomically` does."""
+
+    def __init__(self, path: Path | str, *, inputs: Iterable[Input] = ()):
+        reason = _refusal(path, inputs)
+        if reason is not None:
+            raise (IsADirectoryError(21, "is a folder", str(path)) if reason == "is a folder"
+                   else OutputRefused(path, reason))
+        target = os.path.realpath(path)
+        try:
+            self._st: os.stat_result | None = os.stat(target)
+        except FileNotFoundError:
+            self._st = None
+        if self._st is not None and not stat.S_ISREG(self._st.st_mode):
+            self.path, self._target = target, None  # in place
+            return
+        fd, self.path = _temporary(target)
+        os.close(fd)
+        self._target = target
+
+    def commit(self) -> None:
+        target, self._target = self._target, None
+        if target is None:
+            return
+        try:
+            if self._st is not None:
+                os.chmod(self.path, stat.S_IMODE(self._st.st_mode))
+            os.replace(self.path, target)
+        except BaseException:
+            self._remove()
+            raise
+
+    def discard(self) -> None:
+        target, self._target = self._target, None
+        if target is not None:
+            self._remove()
+
+    def _remove(self) -> None:
+        try:
+            os.unlink(self.path)
+        except OSError:
+            pass
 
 
 # -- files a program or a world names -----------------------------------------------------------------

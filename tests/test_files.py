@@ -176,3 +176,26 @@ def test_dash_is_standard_output(capsys, tmp_path, monkeypatch):
     write_atomically(Path("-"), "to stdout\n")
     assert capsys.readouterr().out == "to stdout\n"
     assert _only(tmp_path) == []  # no file named `-`
+
+
+def test_a_replacement_is_renamed_into_place_whole_or_removed(tmp_path):
+    """An output written over time by its name (a recording): the target is as it was until the
+    temporary file beside it is committed (renamed over it, the target's mode kept) or discarded."""
+    target = tmp_path / "out.rrd"
+    target.write_text("old")
+    target.chmod(0o600)
+    r = files.Replacement(target)
+    assert Path(r.path).parent == tmp_path and Path(r.path).name.startswith(".out.rrd.")
+    Path(r.path).write_text("new")
+    assert target.read_text() == "old"
+    r.commit()
+    assert target.read_text() == "new" and stat.S_IMODE(target.stat().st_mode) == 0o600
+    assert _only(tmp_path) == ["out.rrd"]
+    r = files.Replacement(target)
+    Path(r.path).write_text("half")
+    r.discard()
+    r.commit()  # once done, nothing more
+    assert target.read_text() == "new" and _only(tmp_path) == ["out.rrd"]
+    assert files.Replacement("/dev/null").path == "/dev/null"  # a device: written in place
+    with pytest.raises(IsADirectoryError):
+        files.Replacement(tmp_path)
