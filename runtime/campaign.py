@@ -126,8 +126,13 @@ def run_job(job: Job, sweep: bool = False) -> dict:
             path = recording_path(settings.record_dir, loaded.name, job, sweep)
             recorder = Recorder(loaded.name, loaded.world, path=path, features=program_features(loaded),
                                 recording_id=path.stem)
-        report = execute_loaded(loaded, options, model_dir=settings.model_dir, recorder=recorder,
-                                client=_worker["client"])
+        try:
+            report = execute_loaded(loaded, options, model_dir=settings.model_dir, recorder=recorder,
+                                    client=_worker["client"])
+        except BaseException:  # an error, an interruption: no recording of a trial that did not end
+            if recorder is not None:
+                recorder.close(keep=False)
+            raise
     except OptionError as e:
         return {"index": job.index, "usage_error": str(e)}
     except Exception as e:  # noqa: BLE001 - a bug in one trial: reported, the campaign goes on
@@ -254,11 +259,13 @@ def _merge_recording(entries: dict, rerun: dict) -> None:
 
 
 def run_jobs(loaded, settings: Settings, jobs: list[Job], n_jobs: int, progress: Progress | None = None,
-             sweep: bool = False) -> list[dict]:
+             sweep: bool = False, entries: dict | None = None) -> list[dict]:
     """Every job's entry, in the jobs' order. Failed trials are re-run with a recorder when
-    ``settings.record_dir`` is set. Raises :class:`UsageProblem`."""
+    ``settings.record_dir`` is set. Raises :class:`UsageProblem`. ``entries`` (index -> entry) gets
+    each trial's entry as it ends: what the caller has when the campaign is interrupted (a
+    KeyboardInterrupt: SIGINT, SIGTERM), which stops the workers before it goes on."""
     record = settings.record_dir is not None
-    entries: dict[int, dict] = {}
+    entries = {} if entries is None else entries
 
     def done(entry: dict, rerun: bool) -> bool:
         """Take an entry in; True when the trial is to be re-run with a recorder."""
@@ -312,10 +319,32 @@ def run_jobs(loaded, settings: Settings, jobs: list[Job], n_jobs: int, progress:
                     by_future[nxt] = (job, True)
                     pending.add(nxt)
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_pool(pool, settings.record_dir)
         raise
     pool.shutdown(wait=True)
     return [entries[j.index] for j in jobs]
+
+
+def _stop_pool(pool, record_dir: Path | None) -> None:
+    """Stop a pool at once (Ctrl-C, SIGTERM, an error): no trial is started, the running ones are
+    killed with their workers (SIGTERM, then SIGKILL for any still there after 5 s), and the
+    recordings they were making are removed (a recording is renamed into place only once whole)."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())  # the pool has no public way
+    pool.shutdown(wait=False, cancel_futures=True)
+    for w in workers:
+        w.terminate()
+    deadline = time.monotonic() + 5.0
+    for w in workers:
+        w.join(max(0.0, deadline - time.monotonic()))
+        if w.is_alive():
+            w.kill()
+            w.join()
+    if record_dir is not None:
+        for tmp in Path(record_dir).glob(".*.rrd.*.tmp"):
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
 
 
 # -- reports ---------------------------------------------------------------------------------------
@@ -401,7 +430,8 @@ def campaign_report(c: Campaign, entries: list[dict], wall_time_s: float) -> dic
 
 
 def by_level(c: Campaign, entries: list[dict]) -> list[list[dict]]:
-    return [entries[i * c.trials:(i + 1) * c.trials] for i in range(len(c.levels))]
+    """The entries of each level (by their index: an interrupted sweep has only some)."""
+    return [[e for e in entries if i * c.trials <= e["index"] < (i + 1) * c.trials] for i in range(len(c.levels))]
 
 
 def sweep_table(c: Campaign, entries: list[dict]) -> list[dict]:

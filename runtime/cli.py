@@ -13,7 +13,8 @@ Exit status: 0 the program ran to its end; 1 errors in the input; 2 usage errors
 4 an internal error. With ``--trials N`` the program runs with seeds S…S+N−1 (``--seed S``, ``--jobs``
 processes) and the exit status is 3 when any trial failed; ``--sweep`` runs them at each uncertainty
 level and exits 0 once its table and plot are written (failures are what it measures): see
-:mod:`.campaign`.
+:mod:`.campaign`. Interrupted — Ctrl-C (SIGINT) or SIGTERM —, it exits 130 or 143 with a line on standard
+error, after writing what it knows (:func:`_one`, :func:`_interrupted_campaign`; docs/runtime.md).
 """
 
 from __future__ import annotations
@@ -364,32 +365,66 @@ def _write(path: Path, text: str, inputs) -> None:
 
 
 def _one(args, loaded):
-    from .executor import format_history
+    """Run the program once and write its outputs. Interrupted (SIGINT, SIGTERM: a KeyboardInterrupt),
+    the outputs are written all the same with what is known — the report's status ``interrupted`` —,
+    the recording closed (whole or absent), and the interruption raised again, its ``where`` said."""
+    from .executor import Report, format_history
     from .run import execute_loaded
 
     options = _options(args, args.seed, args.uncertainty or (0.0, 0.0))
     recorder = camera = None
     features = None
-    if args.rerun is not None or args.spawn or args.gui:
-        from .view import program_features
+    interruption = None
+    try:
+        if args.rerun is not None or args.spawn or args.gui:
+            from .view import program_features
 
-        features = program_features(loaded)
-    if args.rerun is not None or args.spawn:  # rerun is imported only when a recording is asked for
-        from .record import Recorder
+            features = program_features(loaded)
+        if args.rerun is not None or args.spawn:  # rerun is imported only when a recording is asked for
+            from .record import Recorder
 
-        recorder = Recorder(loaded.name, loaded.world, path=args.rerun, spawn=args.spawn, features=features)
-    if args.gui:
-        from .view import camera_for
+            recorder = Recorder(loaded.name, loaded.world, path=args.rerun, spawn=args.spawn, features=features)
+        if args.gui:
+            from .view import camera_for
 
-        camera = camera_for(loaded.world, features)
-    report = execute_loaded(loaded, options, model_dir=_model_dir(args), recorder=recorder, camera=camera,
-                            gui_hold=args.gui_hold)
+            camera = camera_for(loaded.world, features)
+        report = execute_loaded(loaded, options, model_dir=_model_dir(args), recorder=recorder, camera=camera,
+                                gui_hold=args.gui_hold)
+    except KeyboardInterrupt as e:
+        from .controller import signal_name
+
+        interruption = e
+        report = getattr(e, "report", None)
+        if report is None:  # stopped before the run began, or as it ended: nothing of it is known
+            report = Report(loaded.name, status="interrupted", interrupted={"signal": signal_name(e)})
+        report.input = loaded.kind
+    finally:
+        if recorder is not None:
+            recorder.close()
     inputs = [("program", args.file), ("world file", args.world), ("world file", loaded.world_path)]
-    if args.report is not None:
-        _write(args.report, json.dumps(report.to_json(with_trace=True), indent=1) + "\n", inputs)
-    if args.history is not None:
-        _write(args.history, format_history(report.history), inputs)
+    try:
+        if args.report is not None:
+            _write(args.report, json.dumps(report.to_json(with_trace=True), indent=1) + "\n", inputs)
+        if args.history is not None:
+            _write(args.history, format_history(report.history), inputs)
+    except OSError as e:
+        if interruption is None:
+            raise
+        sys.stderr.write(f"lmobj run: error: {e}\n")
+    if interruption is not None:
+        interruption.where = _where_interrupted(report)
+        raise interruption
     return report
+
+
+def _where_interrupted(report) -> str:
+    """`` at FILE:LINE:COL (INSTR), after N instructions``: what an interrupted run's report says."""
+    i = report.interrupted or {}
+    done = sum(r.outcome != "interrupted" for r in report.instructions)
+    where = ""
+    if i.get("line") is not None:
+        where = f" at {i.get('file') or ''}:{i['line']}:{i['column']}" + (f" ({i['instr']})" if i.get("instr") else "")
+    return f"{where}, after {done} instruction{'s' * (done != 1)}"
 
 
 def _describe_failure(report) -> str:
@@ -425,6 +460,22 @@ def _summary_on_stdout(args) -> bool:
 
 
 def run_main(args) -> int:
+    """``lmobj run``: its exit status. SIGINT (Ctrl-C) and SIGTERM stop it (:func:`interruptible`): what
+    is known is written (:func:`_one`, :func:`_campaign`), a line says so, and the status is 130 or 143."""
+    from lmobj.compiler.command import exit_status, interruptible, signal_of
+
+    with interruptible():
+        try:
+            return _run_main(args)
+        except KeyboardInterrupt as e:
+            import signal
+
+            sys.stderr.write(f"lmobj run: interrupted ({signal.Signals(signal_of(e)).name})"
+                             f"{getattr(e, 'where', '')}\n")
+            return exit_status(e)
+
+
+def _run_main(args) -> int:
     try:
         _check_options(args)
         _check_paths(args)
@@ -492,9 +543,19 @@ def _campaign(args, loaded) -> int:
                    trials=args.trials, settings=settings, jobs=n_jobs, levels=[tuple(x) for x in levels])
     started = time.perf_counter()
     progress = None
+    finished: dict = {}  # index -> entry, as the trials end
+    inputs = [("program", args.file), ("world file", args.world), ("world file", loaded.world_path)]
     try:
         progress = C.Progress(len(jobs), desc=loaded.name)
-        entries = C.run_jobs(loaded, settings, jobs, n_jobs, progress, sweep=args.sweep is not None)
+        entries = C.run_jobs(loaded, settings, jobs, n_jobs, progress, sweep=args.sweep is not None,
+                             entries=finished)
+    except KeyboardInterrupt as e:  # SIGINT, SIGTERM: the workers are stopped; the trials that ended are kept
+        if progress is not None:
+            progress.close()
+            progress = None
+        _interrupted_campaign(args, c, [finished[j.index] for j in jobs if j.index in finished], len(jobs),
+                              time.perf_counter() - started, inputs, e)
+        raise
     except C.UsageProblem as e:
         sys.stderr.write(f"lmobj run: error: {e}\n")
         return EXIT_USAGE
@@ -504,7 +565,6 @@ def _campaign(args, loaded) -> int:
         if progress is not None:
             progress.close()
     wall = time.perf_counter() - started
-    inputs = [("program", args.file), ("world file", args.world), ("world file", loaded.world_path)]
     sweep = args.sweep is not None
     try:
         if sweep:
@@ -543,3 +603,22 @@ def _campaign(args, loaded) -> int:
     if sweep:
         return EXIT_OK
     return EXIT_OK if all(e["outcome"] == "ok" for e in entries) else EXIT_RUNTIME
+
+
+def _interrupted_campaign(args, c, entries: list[dict], total: int, wall: float, inputs, e: KeyboardInterrupt) -> None:
+    """An interrupted campaign's report (``--report``): the trials that ended, ``status``
+    ``interrupted``; the sweep's table and plot are not written. ``e.where`` says how far it went."""
+    from . import campaign as C
+    from .controller import signal_name
+
+    e.where = f" after {len(entries)} of {total} trials"
+    if args.report is None:
+        return
+    report = (C.sweep_report if args.sweep is not None else C.campaign_report)(c, entries, wall)
+    report = {"format": report["format"], "status": "interrupted",
+              "interrupted": {"signal": signal_name(e), "trials_done": len(entries), "trials_planned": total},
+              **report}
+    try:
+        _write(args.report, json.dumps(report, indent=1) + "\n", inputs)
+    except OSError as err:
+        sys.stderr.write(f"lmobj run: error: {err}\n")

@@ -119,6 +119,7 @@ class Report:
     history: list = field(default_factory=list)
     trace: list = field(default_factory=list)  # (sim time, line, Fx … Mz) per control step
     input: str = "lmo"  # what ran: lmo (compiled now), ir (an IR file) or lm (an LM file)
+    interrupted: dict | None = None  # status "interrupted": the signal, and where (Controller.interrupt)
 
     def to_json(self, *, with_trace: bool = False) -> dict:
         def entry(r: InstrRecord) -> dict:
@@ -136,9 +137,20 @@ class Report:
                "instructions": [entry(r) for r in self.instructions],
                "model_final": self.model_final, "true_final": self.true_final, "true_start": self.true_start,
                "history": self.history}
+        if self.interrupted is not None:
+            out["interrupted"] = self.interrupted
         if with_trace:
             out["trace"] = self.trace
         return out
+
+
+def signal_name(e: KeyboardInterrupt) -> str:
+    """SIGINT or SIGTERM: the signal that interrupted a run."""
+    import signal
+
+    from lmobj.compiler.command import signal_of
+
+    return signal.Signals(signal_of(e)).name
 
 
 def pose_json(p: Pose | None) -> dict | None:
@@ -229,6 +241,7 @@ class Controller:
         self.tool_cmd = self.arm.fk(q0)
         self.report = Report(program_name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
         self.record: InstrRecord | None = None
+        self._open: InstrRecord | None = None  # begun, not yet ended
         self.current = None  # the instruction running (for failures)
         self._watch = None  # (guards, stop) watched at every servo step (watching)
         self.wrench = np.zeros(6)
@@ -422,7 +435,7 @@ class Controller:
         span = getattr(where, "span", None)
         if span is not None:  # tells two instructions on one line apart (the summary's count)
             rec.column = span.file.line_col(span.start)[1]
-        self.record = rec
+        self.record = self._open = rec
         self.report.instructions.append(rec)
         rec._t0 = self.sim.time  # type: ignore[attr-defined]
         if self.recorder is not None:
@@ -431,6 +444,7 @@ class Controller:
 
     def end(self, rec: InstrRecord, text: str = "", failure: str | None = None) -> None:
         rec.duration_s = self.sim.time - rec._t0  # type: ignore[attr-defined]
+        self._open = None
         if self.recorder is not None:
             self.recorder.end(self, rec, text, failure)
 
@@ -460,23 +474,40 @@ class Controller:
             self.recorder.finish(self, self.report)
         return self.report
 
+    def interrupt(self, signal_name: str, model_final: dict, history: list, started: float) -> Report:
+        """The run stops on a signal (SIGINT, SIGTERM): the report says so, and where (what was running,
+        which is marked ``interrupted`` if it had begun); the poses are those of this moment (nothing is
+        settled); the recording ends as :meth:`finish` ends it."""
+        self.report.status = "interrupted"
+        if self._open is not None:  # the signal came as it began (the executors mark those it came in)
+            self._open.outcome = "interrupted"
+            self.end(self._open)
+        self.report.interrupted = {"signal": signal_name, **_location(self.current)}
+        return self.finish(model_final, history, started)
+
     def fail(self, f: RunFailure) -> None:
         """Record a failure in the report (the failing instruction's entry, its location)."""
         self.report.status = "failed"
         where = f.where
-        span = getattr(where, "span", None)
-        line = col = None
-        file = None
-        if span is not None:
-            line, col = span.file.line_col(span.start)
-            file = span.file.name
-        self.report.failure = {"message": f.message, "line": line, "column": col,
-                               "instr": getattr(where, "instr", None), "file": file}
-        source_line = getattr(where, "source_line", None)
-        if source_line is not None:
-            self.report.failure["source_line"] = source_line
+        loc = _location(where)
+        line = loc["line"]
+        self.report.failure = {"message": f.message, **loc}
         if not f.recorded and where is not None:  # e.g. a TANTQUE over its bound: the loop's own entry
             rec = self.begin(line, getattr(where, "instr", "?"), type(where).__name__, where,
                              text=getattr(where, "instr", ""))
             rec.outcome = "failed"
             self.end(rec, getattr(where, "instr", ""), f.message)
+
+
+def _location(where) -> dict:
+    """Where an instruction (an IR node, an LM statement's site) is: ``line``, ``column``, ``instr``,
+    ``file`` (None when unknown), and ``source_line`` when an LM statement has one."""
+    span = getattr(where, "span", None)
+    line = col = file = None
+    if span is not None:
+        line, col = span.file.line_col(span.start)
+        file = span.file.name
+    out = {"line": line, "column": col, "instr": getattr(where, "instr", None), "file": file}
+    if getattr(where, "source_line", None) is not None:
+        out["source_line"] = where.source_line
+    return out

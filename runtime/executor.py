@@ -27,7 +27,7 @@ from lmobj.compiler.model import Model
 
 from . import primitives
 from .controller import (SPEED_FINE, Controller, GuardStop, InstrRecord, Options, OptionError, Report,  # noqa: F401
-                         RunFailure, displaced, pose_json)
+                         RunFailure, displaced, pose_json, signal_name)
 
 __all__ = ["Executor", "Options", "OptionError", "Report", "RunFailure", "InstrRecord", "pose_json", "displaced",
            "format_history", "contact_spec"]
@@ -95,13 +95,19 @@ class Executor:
         started = time.perf_counter()
         self.ctl.current = None
         try:
-            self.block(self.program.body)
-        except RunFailure as f:
-            self.ctl.fail(f)
-        self.ctl.settle()
+            try:
+                self.block(self.program.body)
+            except RunFailure as f:
+                self.ctl.fail(f)
+            self.ctl.settle()
+            return self.ctl.finish(self._model_final(), list(self.model.history), started)
+        except KeyboardInterrupt as e:  # SIGINT or SIGTERM (lmobj.compiler.command.interruptible)
+            e.report = self.ctl.interrupt(signal_name(e), self._model_final(), list(self.model.history), started)
+            raise
+
+    def _model_final(self) -> dict:
         self.model.flush_all()
-        model_final = {n: pose_json(self.model.pose(k)) for k, n in sorted(self.model.names.items())}
-        return self.ctl.finish(model_final, list(self.model.history), started)
+        return {n: pose_json(self.model.pose(k)) for k, n in sorted(self.model.names.items())}
 
     def block(self, nodes) -> None:
         for n in nodes:
@@ -133,6 +139,9 @@ class Executor:
             _HANDLERS[type(n)](self, n)
         except RunFailure as f:
             rec.outcome, f.recorded, failure = "failed", True, f.message
+            raise
+        except KeyboardInterrupt:
+            rec.outcome = "interrupted"
             raise
         finally:
             self.ctl.end(rec, text, failure)

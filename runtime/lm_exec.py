@@ -32,7 +32,7 @@ from lmobj.compiler.model import Model
 
 from . import lm_syntax as S
 from . import primitives
-from .controller import Controller, ContactFailure, GuardStop, Options, Report, RunFailure, pose_json
+from .controller import Controller, ContactFailure, GuardStop, Options, Report, RunFailure, pose_json, signal_name
 
 MAX_LOOP = 10_000  # a TANTQUE that runs this many times stops the program (the LM has no bound of its own)
 
@@ -100,13 +100,19 @@ class LMRun:
     def run(self) -> Report:
         started = time.perf_counter()
         try:
-            self.block(self.program.body)
-        except RunFailure as f:
-            self.ctl.fail(f)
-        self.ctl.settle()
+            try:
+                self.block(self.program.body)
+            except RunFailure as f:
+                self.ctl.fail(f)
+            self.ctl.settle()
+            return self.ctl.finish(self._model_final(), list(self.model.history), started)
+        except KeyboardInterrupt as e:  # SIGINT or SIGTERM (lmobj.compiler.command.interruptible)
+            e.report = self.ctl.interrupt(signal_name(e), self._model_final(), list(self.model.history), started)
+            raise
+
+    def _model_final(self) -> dict:
         self.model.flush_all()
-        model_final = {n: pose_json(self.model.pose(k)) for k, n in sorted(self.model.names.items())}
-        return self.ctl.finish(model_final, list(self.model.history), started)
+        return {n: pose_json(self.model.pose(k)) for k, n in sorted(self.model.names.items())}
 
     def block(self, stmts) -> None:
         for s in stmts:
@@ -142,6 +148,9 @@ class LMRun:
             return body(rec)
         except RunFailure as f:
             rec.outcome, f.recorded, failure = "failed", True, f.message
+            raise
+        except KeyboardInterrupt:
+            rec.outcome = "interrupted"
             raise
         finally:
             self.ctl.end(rec, text, failure)

@@ -5,7 +5,8 @@ for an IR run and an LM run: ``start`` sends the default blueprint (:func:`bluep
 the work area, the time panel open on ``sim_time``) and logs the static scene, ``step`` is called
 after every control step, ``begin``/``end`` around every executed instruction (an IR node, or an LM
 statement that acts on the cell), ``target`` for targets known only at run time, ``finish`` once at
-the end (also after a failure). Per-step data (poses, F/T, thresholds, the tool's position) is only
+the end (also after a failure or an interruption), ``close`` to end a recording that did not get
+there (idempotent). Per-step data (poses, F/T, thresholds, the tool's position) is only
 appended to arrays in ``step`` and sent as columns (``send_columns``) at the end of each node, so that
 recording costs little: a ``log`` call per sample would double the run's time.
 Units: millimetres, newtons, N·m, seconds; timelines ``sim_time`` (simulated seconds) and
@@ -91,16 +92,25 @@ class Recorder:
         self.features = set(features or ())  # drawn, and framed by the 3D view
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id or name)
         self.rec.set_log_time_enabled(False)  # the timelines are sim_time and instruction only
-        sinks = []
-        if path is not None:
-            sinks.append(rr.FileSink(str(path)))
+        self.closed = False
+        self.output = None
+        if path is not None:  # a temporary file, renamed over ``path`` by close()
+            from lmobj.compiler.files import Replacement
+
+            self.output = Replacement(path)
         self.viewer = None
-        if spawn:
-            url = self._spawn_viewer()
-            if url is not None:
-                sinks.append(rr.GrpcSink(url))
-        if sinks:
-            self.rec.set_sinks(*sinks)
+        try:
+            sinks = [rr.FileSink(self.output.path)] if self.output is not None else []
+            if spawn:
+                url = self._spawn_viewer()
+                if url is not None:
+                    sinks.append(rr.GrpcSink(url))
+            if sinks:
+                self.rec.set_sinks(*sinks)
+        except BaseException:
+            if self.output is not None:
+                self.output.discard()
+            raise
         self._buf: dict = {}
         self.index = 0
         self.threshold: tuple | None = None  # (sensor, value) watched now
@@ -353,8 +363,30 @@ class Recorder:
                                                level=rr.TextLogLevel.WARN if record.outcome == "failed"
                                                else rr.TextLogLevel.INFO))
 
+    def close(self, keep: bool = True) -> None:
+        """The recording's end, once: the stream flushed and closed, then its file renamed onto the
+        path given (so that a recording is whole or absent, an interrupted run's too), or removed
+        (``keep`` False, or if that fails)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+        except BaseException:
+            keep = False
+            raise
+        finally:
+            if self.output is not None and keep:
+                self.output.commit()
+            elif self.output is not None:
+                self.output.discard()
+
     def finish(self, ex, report) -> None:
-        """Final poses (after the last settle) and the outcome; flushes the recording."""
+        """Final poses (after the last settle, or at an interruption) and the outcome; closes the
+        recording."""
+        if self.closed:
+            return
         self._flush_steps()
         rr, rec = self.rr, self.rec
         self.index += 1  # the outcome is an entry of its own on the instruction timeline
@@ -365,9 +397,12 @@ class Recorder:
         if report.status == "ok":
             rec.log("log/instructions", rr.TextLog(f"the program ran to its end ({report.sim_time_s:.2f} s)",
                                                    level=rr.TextLogLevel.INFO))
+        elif report.status == "interrupted":
+            i = report.interrupted
+            where = f" at line {i['line']}: {i['instr']}" if i.get("line") is not None else ""
+            rec.log("log/instructions", rr.TextLog(f"interrupted ({i['signal']}){where}", level=rr.TextLogLevel.WARN))
         else:
             f = report.failure
             rec.log("log/instructions", rr.TextLog(f"failed at line {f['line']}: {f['instr']}: {f['message']}",
                                                    level=rr.TextLogLevel.ERROR))
-        rec.flush()
-        rec.disconnect()
+        self.close()
