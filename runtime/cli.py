@@ -418,9 +418,12 @@ def _one(args, loaded):
 
 
 def _where_interrupted(report) -> str:
-    """`` at FILE:LINE:COL (INSTR), after N instructions``: what an interrupted run's report says."""
+    """`` at FILE:LINE:COL (INSTR), after N instructions`` (or `` before the first instruction``): what an
+    interrupted run's report says."""
     i = report.interrupted or {}
     done = sum(r.outcome != "interrupted" for r in report.instructions)
+    if i.get("line") is None and not report.instructions:
+        return " before the first instruction"
     where = ""
     if i.get("line") is not None:
         where = f" at {i.get('file') or ''}:{i['line']}:{i['column']}" + (f" ({i['instr']})" if i.get("instr") else "")
