@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import sampled
 from lmobj.runtime.record import viewer_env
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,7 +114,8 @@ def _assert_recording(path: Path) -> None:
     assert r.returncode == 0, r.stderr
 
 
-@pytest.mark.parametrize("sig, delay", [(signal.SIGINT, 0.0), (signal.SIGTERM, 1.0), (signal.SIGINT, 3.0)],
+@pytest.mark.parametrize("sig, delay", sampled([(signal.SIGINT, 0.0), (signal.SIGTERM, 1.0), (signal.SIGINT, 3.0)],
+                                                lambda v: v[1] < 3.0),
                          ids=["SIGINT-at-once", "SIGTERM-1s", "SIGINT-3s"])
 def test_signal_during_a_run(tmp_path, sig, delay):
     report, rrd = tmp_path / "r.json", tmp_path / "r.rrd"
@@ -197,6 +199,7 @@ def test_sigterm_stops_a_campaign_and_its_workers(tmp_path):
         assert r["summary"]["trials"] == len(r["trials"]) < 4
 
 
+@pytest.mark.slow  # a SIGTERM to a campaign runs in the default suite
 def test_ctrl_c_keeps_a_campaigns_finished_trials(tmp_path):
     """Ctrl-C on a terminal signals the whole process group: the workers ignore it, the parent stops them
     and writes the trials finished so far."""
