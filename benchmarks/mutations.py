@@ -77,7 +77,7 @@ def copy_tree(dest: Path) -> None:
 def run_tests(tree: Path, tests: tuple[str, ...]) -> tuple[int, float, str]:
     env = dict(os.environ, PYTHONPATH=str(tree / "_import"), PYTHONDONTWRITEBYTECODE="1")
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests], cwd=tree,
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider", *tests], cwd=tree,
                        env=env, capture_output=True, text=True, timeout=1800)
     return r.returncode, time.perf_counter() - t0, (r.stdout + r.stderr).strip().splitlines()[-1:][0]
 

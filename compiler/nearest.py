@@ -36,7 +36,7 @@ derivatives of every row are closed forms (:meth:`Rows.eval`, :meth:`Rows.hessia
    3 − tr R with the exact Hessian of the Lagrangian in the directions that turn the mover, the smallest
    |v| in those that only translate it, each step projected back onto the solutions, within a trust
    region. Only when it finds no solution: the same from a few deterministic starts (each relation's
-   own solution, then the 24 rotations of the cube).
+   own solution, then the 24 rotations of the cube, then 96 fixed rotations spread over the group).
 
 Everything is written for 6 unknowns: the normal equations are split into their 3 × 3 rotation and
 translation blocks, and the small symmetric matrices are factored in closed form, without a general
@@ -46,6 +46,7 @@ linear-algebra call per iteration.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -824,6 +825,20 @@ def _cube_rotations() -> list:
     return out
 
 
+@lru_cache(maxsize=1)
+def _spread_rotations(n: int = 96) -> tuple:
+    """``n`` rotations spread over the whole group, always the same (a fixed-seed sample, so the solver
+    stays deterministic): the starts of last resort, where the cube's rotations all lead to local
+    minima (a consistent four-relation situation found by the property tests needs a 125° turn)."""
+    rng = np.random.default_rng(20261215)
+    out = []
+    for _ in range(n):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        out.append(tuple(float(x) for x in (q if q[0] >= 0 else -q)))
+    return tuple(out)
+
+
 class Found:
     """What :func:`nearest` found: the rotation (quaternion and matrix), the translation of the centre c,
     the degrees of freedom left, whether every row vanishes within the accepted tolerance (``feasible``)
@@ -873,13 +888,15 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
             B = rows.at(q, v)
             return Found(q, v, c, B, B.g2 <= accept2, "closed form", rows.evals)
     # 3. the local solve from the pure translation, else from each relation's own solution, else from the
-    # rotations of the cube
+    # rotations of the cube, else from rotations spread over the group
     def starts():
         yield q0, start_v
         for R in (seeds() if callable(seeds) else seeds):
             yield _quat(R), None
         for R in _cube_rotations():
             yield _quat(R), None
+        for q in _spread_rotations():
+            yield q, None
     unbounded = []  # solutions from which the rotation decreases only as the translation grows
     for k, (q, vs) in enumerate(starts()):
         q, v, B = local.reach(q, rows.fit(q)[0] if vs is None else vs)

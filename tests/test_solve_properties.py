@@ -270,6 +270,13 @@ def test_many_consistent_situations_are_solved(seed, kinds):
     test_consistent_situations_are_solved.hypothesis.inner_test(seed, kinds)
 
 
+def test_a_consistent_situation_that_needs_a_large_turn_is_solved():
+    """Found by `-m slow` (profile thorough): every start up to the cube's 24 rotations led to a local
+    minimum (residuals up to 3.2 mm); the rotations spread over the group find the 141° solution."""
+    test_consistent_situations_are_solved.hypothesis.inner_test(
+        174838, ["point-line", "point-line", "plane-point", "point-line"])
+
+
 # -- the nearest solution, against SLSQP's from the same start ----------------------------------------
 
 def _no_farther_than_slsqp(seed, kinds):
