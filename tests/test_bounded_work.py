@@ -11,7 +11,9 @@ import time
 import pytest
 
 from conftest import EXAMPLES
+from lmobj.compiler import ast
 from lmobj.compiler import check as check_module
+from lmobj.compiler.checking import state as check_state
 from lmobj.compiler import lower as lower_module
 from lmobj.compiler import static_checks
 from lmobj.compiler.pipeline import compile_program
@@ -39,20 +41,24 @@ def _compile(tmp_path, text):
 
 
 def _count(monkeypatch, cls, name) -> list:
+    """Counts the calls of ``cls.name``, or of ``cls[name]`` when ``cls`` is a table of handlers."""
     calls = [0]
-    original = getattr(cls, name)
+    original = cls[name] if isinstance(cls, dict) else getattr(cls, name)
 
     def counted(self, *args, **kw):
         calls[0] += 1
         return original(self, *args, **kw)
-    monkeypatch.setattr(cls, name, counted)
+    if isinstance(cls, dict):
+        monkeypatch.setitem(cls, name, counted)
+    else:
+        monkeypatch.setattr(cls, name, counted)
     return calls
 
 
 @pytest.mark.parametrize("where, cls, name", [
     ("lowering", lower_module._Lowerer, "i_RealiserS"),
     ("static checks", static_checks._Checker, "_reach"),
-    ("checker", check_module._Checker, "i_RealiserS"),
+    ("checker", check_module.HANDLERS, ast.RealiserS),
 ])
 def test_work_is_linear_in_the_nesting_of_loops(tmp_path, monkeypatch, where, cls, name):
     counts = {}
@@ -84,15 +90,15 @@ def test_forty_conds_in_a_row(tmp_path):
 def test_merged_possibilities_keep_what_they_saved():
     """Past the bound, possibilities merge; a file saved on every merged path is still saved, one saved
     on some is "maybe", and restoring it gives both outcomes."""
-    ps = frozenset(check_module._Possibility(held=None, saved=frozenset({("a", None, frozenset(), frozenset())}
-                                                                          | ({(f"f{i}", None, frozenset(), frozenset())}
-                                                                             if i % 2 else set())),
-                                             moved=frozenset({f"s{i}"}))
-                   for i in range(check_module.MAX_POSSIBILITIES + 1))
-    (merged,) = check_module._bounded(ps)
+    ps = frozenset(check_state.Possibility(held=None, saved=frozenset({("a", None, frozenset(), frozenset())}
+                                                                        | ({(f"f{i}", None, frozenset(), frozenset())}
+                                                                           if i % 2 else set())),
+                                           moved=frozenset({f"s{i}"}))
+                   for i in range(check_state.MAX_POSSIBILITIES + 1))
+    (merged,) = check_state.bounded(ps)
     assert "a" not in merged.unsaved
-    assert {f"f{i}" for i in range(1, check_module.MAX_POSSIBILITIES + 1, 2)} <= merged.unsaved
-    assert merged.moved == frozenset(f"s{i}" for i in range(check_module.MAX_POSSIBILITIES + 1))
+    assert {f"f{i}" for i in range(1, check_state.MAX_POSSIBILITIES + 1, 2)} <= merged.unsaved
+    assert merged.moved == frozenset(f"s{i}" for i in range(check_state.MAX_POSSIBILITIES + 1))
 
 
 # -- diagnostics of huge inputs -------------------------------------------------------------------

@@ -159,17 +159,17 @@ def test_expression_type_errors(text):
 
 
 def test_nested_loops_are_analysed_in_linear_work(monkeypatch):
-    from lmobj.compiler import check as check_module
+    from lmobj.compiler.checking.context import Context
 
     calls = 0
-    original = check_module._Checker.block
+    original = Context.block
 
     def counting(self, instructions, state):
         nonlocal calls
         calls += 1
         return original(self, instructions, state)
 
-    monkeypatch.setattr(check_module._Checker, "block", counting)
+    monkeypatch.setattr(Context, "block", counting)
     depth = 30
     text = "(I = 1)" + "(TANTQUE (I > 0) FAIRE (SAISIR (r-robot SUR r-prise)) (LACHER (r-robot SUR r1)) " * depth + \
         "(I = 0)" + ")" * depth

@@ -94,3 +94,49 @@ def test_the_text_printer_and_the_json_writer_and_reader_handle_every_node(t):
     for f in dataclasses.fields(t):  # every field of the node made it through
         if f.name != "span":
             assert repr(getattr(back.body[0], f.name)) == repr(getattr(SAMPLES[t], f.name)), f.name
+
+
+# -- the checker: one rule per instruction -------------------------------------------------------------
+
+#: the instructions whose rule is not named after their keyword (`=` has no letters; SITUATION defines one)
+_CHECK_NAMES = {"Assign": "check_assign", "SituationDef": "check_situation_def"}
+
+
+def test_the_checker_has_a_rule_for_every_instruction():
+    """compiler/check.py's HANDLERS has one rule for every instruction node of compiler/ast.py (the
+    Instruction union, the KEYWORDS table) and nothing else; each is ``check_<keyword>``, found in the
+    module of its family under compiler/checking/."""
+    import typing
+
+    from lmobj.compiler import ast
+    from lmobj.compiler.check import HANDLERS
+
+    instructions = set(typing.get_args(ast.Instruction))
+    assert {ast.RealiserS, ast.TantQue, ast.Assign} <= instructions
+    assert instructions == set(ast.KEYWORDS)
+    assert set(HANDLERS) == instructions
+    for t, rule in HANDLERS.items():
+        name = _CHECK_NAMES.get(t.__name__) or "check_" + ast.KEYWORDS[t].lower().replace("-", "_")
+        assert rule.__name__ == name, t.__name__
+        assert rule.__module__.startswith("lmobj.compiler.checking."), rule.__module__
+        module = inspect.getmodule(rule)
+        assert getattr(module, name) is rule
+
+
+def test_the_checker_dispatches_through_its_table(monkeypatch):
+    """Context.instruction finds the rule in the table (a rule replaced there is the one that runs)."""
+    from lmobj.compiler import ast
+    from lmobj.compiler.check import HANDLERS
+    from lmobj.compiler.pipeline import check_program
+    from lmobj.compiler.source import SourceFile
+    from pathlib import Path
+
+    seen = []
+
+    def counted(cx, ins, state):
+        seen.append(type(ins))
+        return state
+    monkeypatch.setitem(HANDLERS, ast.Assign, counted)
+    text = "(X = 1)\n(TANTQUE (X > 0) FAIRE (X = 0))\n"
+    check_program(Path("p.lmo"), source=SourceFile.from_text("p.lmo", text))
+    assert seen.count(ast.Assign) >= 2
