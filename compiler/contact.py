@@ -18,17 +18,28 @@ direction to where the approach started from, TR1: the nearest pose itself.
 :func:`oblique` says when the outcome depends on where the contact is found: when the seek direction
 is far enough from the contact's normal (beyond ``OBLIQUE_TAN``) that a fixed side displaced along its
 normal by INCERTITUDE moves the mover sideways by more than a tenth of it.
+
+The rest are the primitive's parameters (§4.3.2 step 5), pure functions of the contact relation and
+the tool's poses, that :mod:`.lowering.contacts` puts in the IR's Contact node: the principal tool axis
+and its sign (:func:`contact_frame`, :func:`principal_seek`), the distance to the contact along the seek
+direction (:func:`travel`, for dis-max), SUIVANT's direction snapped onto a tool axis (:func:`snapped`),
+the primitive's kind, irot and rotation frame, and the angle of an imposed rotation
+(:func:`rotation_angle`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
-from .geometry import reject
-from .solve import Motion, Rel, relation_residual
+from .geometry import Pose, axis_angle_to_matrix, concat, reject
+from .nearest import Rows, quaternion
+from .solve import Geo, Motion, Rel, relation_residual
 
+SNAP_MAX_DEG = 10.0  # a SUIVANT translation this close to a tool axis may be sought along the axis
+ANGLE_EPS = 1e-12  # rad: a smaller rotation is none
 OBLIQUE_TAN = 0.1  # a sideways shift of a tenth of the normal uncertainty: 5.7° off the normal
 REACHED_TOL = 1e-7  # mm / rad: the motion must satisfy every relation to this
 
@@ -86,3 +97,144 @@ def oblique(seek_world: np.ndarray, normal_world: np.ndarray) -> bool:
     if c <= 1e-12:
         return True
     return math.sqrt(max(0.0, 1.0 - c * c)) / c > OBLIQUE_TAN
+
+
+# -- the primitive's parameters (§4.3.2 step 5), computed from the relation and the tool's poses ---------
+
+def contact_frame(rel: Rel, tool: Pose, base: Pose | None = None) -> tuple[int, float, np.ndarray, tuple]:
+    """(principal axis k, sign s, away direction (world), the contact plane (point, normal)) of a
+    contact relation seen from the tool pose ``tool``: the mover leaves the contact along ``away``,
+    whose principal component in the tool frame is s·e_k (§4.3.2). ``base`` is the tool pose the
+    relation's mover side was computed at (default: ``tool``); a mover's normal moves with it."""
+    base = tool if base is None else base
+    kind = rel.type
+    if kind in ("point-plane", "line-plane", "plane-plane"):
+        plane = (rel.b.point, rel.b.direction)
+        away = rel.b.direction
+        d = tool.R.T @ away
+    else:  # plane-point, plane-line: the plane is the mover's, fixed in the tool frame
+        plane = (rel.a.point, rel.a.direction)
+        d = base.R.T @ -rel.a.direction
+        away = tool.R @ d
+    k = int(np.argmax(np.abs(d)))
+    return k, (1.0 if d[k] > 0 else -1.0), away, plane
+
+
+def principal_seek(rel: Rel, tool: Pose) -> np.ndarray:
+    """The tool axis the contact ``rel`` is sought along, seen from ``tool``: against the away direction."""
+    k, s, _, _ = contact_frame(rel, tool)
+    return -s * np.eye(3)[k]
+
+
+def mover_at(rel: Rel, tool0: Pose, start: Pose) -> Geo:
+    """The mover's feature of ``rel`` (computed with the tool at ``tool0``) with the tool at ``start``."""
+    return rel.a.moved(Motion.from_pose(concat(tool0.inverse(), start), np.zeros(3)))
+
+
+def travel(rel: Rel, tool0: Pose, start: Pose, seek: np.ndarray) -> float:
+    """How far the mover goes along ``seek`` (tool frame) from ``start`` to make the contact ``rel``
+    (computed with the tool at ``tool0``): the distance to the plane along that direction."""
+    a_start = mover_at(rel, tool0, start)
+    seek_world = start.R @ seek
+    if rel.type in ("plane-point", "plane-line"):
+        p_m, q_f, normal = rel.b.point, a_start.point, a_start.direction
+    else:
+        p_m, q_f, normal = a_start.point, rel.b.point, rel.b.direction
+    dn = float(np.dot(normal, seek_world))
+    return abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > 1e-9 else 0.0
+
+
+def snapped(v: np.ndarray, travel: float, inc_mm: float, inc_deg: float) -> np.ndarray:
+    """A SUIVANT direction near a tool axis is sought along that axis, by the thesis's own contact
+    functions (§4.3.1 take an axis), when that stays within the world's INCERTITUDE (``inc_mm``,
+    ``inc_deg``): the angle is within its angle, or (up to ``SNAP_MAX_DEG``) the contact is met within
+    its distance of where the direction leads, ``travel`` mm away."""
+    k = int(np.argmax(np.abs(v)))
+    angle = math.acos(min(1.0, abs(float(v[k]))))
+    if angle < ANGLE_EPS:
+        return v
+    near = angle <= math.radians(inc_deg) + 1e-12 or \
+        (angle <= math.radians(SNAP_MAX_DEG) and travel * math.sin(angle) <= inc_mm + 1e-12)
+    return np.sign(v[k]) * np.eye(3)[k] if near else v
+
+
+#: the primitive's kind (§4.3.2 step 2) for each relation type: the mover's plane on a point or a line
+#: is sought as the point (line) on the plane
+PRIMITIVE_KIND = {"point-plane": "point-plane", "line-plane": "line-plane", "plane-plane": "plane-plane",
+                  "plane-point": "point-plane", "plane-line": "line-plane"}
+
+
+def irot(rel: Rel, a_start: Geo, start: Pose, k_axis: int) -> int | None:
+    """The turn of a line-plane primitive (§4.3.1's irot): which rotation lays the line flat, from the
+    line's principal tool axis and the seek axis ``k_axis``; None for the other kinds."""
+    if PRIMITIVE_KIND[rel.type] != "line-plane":
+        return None
+    line = a_start.direction if rel.type == "line-plane" else rel.b.direction
+    j = int(np.argmax(np.abs(start.R.T @ line)))
+    return {0: 1 if j == 2 else 2, 1: 3 if j == 2 else 4, 2: 5 if j == 1 else 6}[k_axis]
+
+
+def rotation_frame(rel: Rel, a_start: Geo, start: Pose) -> np.ndarray:
+    """Where the turns cancel the moment (tool frame, §4.3.1): the middle of the moving feature (a real
+    face's centroid, an edge's midpoint), where the contact's pressure centres once it is made; a
+    virtual feature has no middle: the tool frame's projection onto it. The origin for a point."""
+    origin = start.t
+    if rel.type in ("plane-plane", "plane-point", "plane-line"):
+        pp = a_start.point
+        nn = a_start.direction
+        if a_start.polygon is not None:
+            return start.inverse().apply(np.mean(a_start.polygon, axis=0))
+        return start.inverse().apply(origin - float(np.dot(origin - pp, nn)) * nn)
+    if rel.type == "line-plane":
+        if a_start.segment is not None:
+            return start.inverse().apply(np.mean(a_start.segment, axis=0))
+        along = float(np.dot(origin - a_start.point, a_start.direction))
+        return start.inverse().apply(a_start.point + along * a_start.direction)
+    return np.zeros(3)
+
+
+def rotation_angle(rel: Rel, tool0: Pose, start: Pose, axis_tool, point_tool) -> float:
+    """The signed angle (radians, within ±90°) about an imposed axis (SUIVANT's rotation, tool frame),
+    from ``start``, that makes the contact; the smallest one when several do.
+
+    In closed form: turned by θ about a fixed axis, every row of the relation (compiler/nearest.py)
+    is affine in (sin θ, cos θ), g(θ) = A₀ + sin θ A₁ + cos θ A₂ (three evaluations give A₀, A₁, A₂),
+    so |g|² is a trigonometric polynomial of degree 2 whose stationary points are the roots of a
+    quartic in e^{iθ}; they, 0 and ±90° are the candidates, the relation's residual picks one."""
+    axis_w, point_w = start.R @ axis_tool, start.apply(point_tool)
+    moved = replace(rel, a=mover_at(rel, tool0, start))
+    rows = Rows([moved])
+    arm = np.array(rows.c) - point_w
+
+    def g(theta: float) -> np.ndarray:  # the rows turned by θ about the axis (v: the centre's motion)
+        R = axis_angle_to_matrix(axis_w, theta)
+        return rows.eval(quaternion(R), tuple(R @ arm - arm))[0][:, 6]
+
+    def err(theta: float) -> float:
+        r = relation_residual(moved, Motion(axis_angle_to_matrix(axis_w, theta), point_w, np.zeros(3)))
+        return r.distance + r.angle * 100.0
+
+    g0, g1, g2 = g(0.0), g(math.pi / 2), g(math.pi)
+    A0, A2 = (g0 + g2) / 2.0, (g0 - g2) / 2.0
+    A1 = g1 - A0
+    # |g|² = k + p1 sin θ + p2 cos θ + p3 cos 2θ + p4 sin 2θ
+    p1, p2 = 2.0 * float(A0 @ A1), 2.0 * float(A0 @ A2)
+    p3, p4 = (float(A2 @ A2) - float(A1 @ A1)) / 2.0, float(A1 @ A2)
+    candidates = [0.0, -math.pi / 2, math.pi / 2]
+    coefficients = [p4 + 1j * p3, (p1 + 1j * p2) / 2.0, 0.0, (p1 - 1j * p2) / 2.0, p4 - 1j * p3]
+    if max(abs(p1), abs(p2), abs(p3), abs(p4)) > 1e-300:
+        for z in np.roots(coefficients):
+            theta = math.atan2(z.imag, z.real)
+            for _ in range(3):  # Newton on the derivative, to the last digits
+                s1, c1, s2, c2 = math.sin(theta), math.cos(theta), math.sin(2 * theta), math.cos(2 * theta)
+                d1 = p1 * c1 - p2 * s1 - 2.0 * p3 * s2 + 2.0 * p4 * c2
+                d2 = -p1 * s1 - p2 * c1 - 4.0 * p3 * c2 - 4.0 * p4 * s2
+                if d2 == 0.0:
+                    break
+                theta -= d1 / d2
+            theta = math.remainder(theta, 2.0 * math.pi)
+            if abs(theta) <= math.pi / 2:
+                candidates.append(theta)
+    scored = [(err(t), abs(t), t) for t in candidates]
+    best = min(e for e, _, _ in scored)
+    return min((a, t) for e, a, t in scored if e <= best + 1e-9)[1]

@@ -2,7 +2,7 @@
 
 ``check_program(path) -> Result`` parses a program, finds and builds its world, and checks the program
 against it. ``check_world(path)`` does the world half alone. ``compile_program(path, target=…)`` goes on:
-it lowers the checked program to the IR (``lower``, with the static model and the solver), runs the
+it lowers the checked program to the IR (``lower``, :mod:`.lowering`, with the static model and the solver), runs the
 static checks on the IR (``static``: reach, transfers through FIXE solids, landing points, plausible
 searches, :mod:`.static_checks`) and emits a target. Passes: ``parse`` → ``world`` → ``check`` →
 ``lower`` → ``static``; ``stop_after`` names the last one to run.
@@ -238,7 +238,7 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
     from lmobj.targets import target as load_target
 
     from . import ir as ir_module
-    from .lower import lower
+    from .lowering import lower
 
     result = check_program(path, world=world, source=source, allow=allow)
     if not result.ok or result.typed is None:

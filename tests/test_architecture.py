@@ -19,7 +19,7 @@ COMMANDS = {"lmobj.compiler.cli", "lmobj.compiler.solve_command", "lmobj.runtime
 
 #: what the runtime may import from the compiler: the IR, the world model, the situations and the solver (situations, solve, nearest), the
 #: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, convex pieces, spans,
-#: diagnostics, names, files, what the commands share). Never a pass (parse, check, lower, the static
+#: diagnostics, names, files, what the commands share). Never a pass (parse, check, lower and its lowering/ modules, the static
 #: checks, the contact parameters): the IR carries what they decided.
 RUNTIME_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
     "ir", "world", "situations", "solve", "nearest", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
@@ -34,12 +34,23 @@ RUNTIME_EXCEPTIONS = {"lmobj.runtime.load": {"lmobj.compiler.pipeline"}, "lmobj.
 TARGETS_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in ("ir", "geometry", "source", "diagnostics", "lm_dialect")}
 
 
+def package_folders(root: Path = ROOT) -> dict[str, Path]:
+    """Every package pyproject.toml installs (``packages``), with its folder: package-dir maps the top-level
+    ones, a subpackage is the folder of its name below its parent's."""
+    config = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
+    top = config["package-dir"]
+    found = {}
+    for package in config["packages"]:
+        base = max((p for p in top if package == p or package.startswith(p + ".")), key=len)
+        found[package] = root / top[base] / Path(*package[len(base):].split(".")[1:])
+    return found
+
+
 def modules(root: Path = ROOT) -> dict[str, Path]:
     """Every module of the installed package, by name, mapped as pyproject.toml's package-dir maps folders."""
-    config = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))
     found = {}
-    for package, folder in config["tool"]["setuptools"]["package-dir"].items():
-        for f in sorted((root / folder).glob("*.py")):
+    for package, folder in package_folders(root).items():
+        for f in sorted(folder.glob("*.py")):
             found[package if f.stem == "__init__" else f"{package}.{f.stem}"] = f
     return found
 
@@ -122,10 +133,22 @@ def test_the_graph_is_read_as_installed(graph):
     assert {n.rpartition(".")[0] for n in graph if n.count(".") == 2} == {
         "lmobj.grammar", "lmobj.compiler", "lmobj.runtime", "lmobj.targets"}
     assert "lmobj.runtime.cli" in graph["lmobj.compiler.cli"]  # lazy, inside lmobj_main
-    assert "lmobj.compiler.lower" in graph["lmobj.compiler.pipeline"]  # lazy and relative
+    assert "lmobj.compiler.lowering" in graph["lmobj.compiler.pipeline"]  # lazy and relative
+    assert "lmobj.compiler.lowering.context" in graph["lmobj.compiler.lowering.contacts"]  # a subpackage
+    assert "lmobj.compiler.contact" in graph["lmobj.compiler.lowering.contacts"]  # `from .. import contact`
     assert "lmobj.compiler.ir" in graph["lmobj.targets.lm"]  # `from lmobj.compiler import ir`
     assert "lmobj.targets.lm" in graph["lmobj.targets"]  # the TARGETS registry's module names
     assert "lmobj.grammar" in graph["lmobj.compiler.parse"]
+
+
+def test_every_package_folder_is_installed():
+    """A folder of modules below a package (a subpackage: compiler/lowering/) is listed in pyproject.toml's
+    ``packages``, or the wheel would leave it out (and the graph above would not see it)."""
+    installed = {f.resolve() for f in package_folders().values()}
+    top = {(ROOT / f).resolve() for f in tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))[
+        "tool"]["setuptools"]["package-dir"].values()}
+    folders = {i.parent.resolve() for t in top for i in t.rglob("__init__.py")}
+    assert folders - installed == set()
 
 
 def test_circles_are_found():

@@ -12,7 +12,7 @@ import pytest
 
 from conftest import EXAMPLES
 from lmobj.compiler import check as check_module
-from lmobj.compiler import lower as lower_module
+from lmobj.compiler import ast, lowering
 from lmobj.compiler import static_checks
 from lmobj.compiler.pipeline import compile_program
 
@@ -39,18 +39,22 @@ def _compile(tmp_path, text):
 
 
 def _count(monkeypatch, cls, name) -> list:
+    """Count the calls of ``cls.name`` (a table: of ``cls[name]``)."""
     calls = [0]
-    original = getattr(cls, name)
+    original = cls[name] if isinstance(cls, dict) else getattr(cls, name)
 
-    def counted(self, *args, **kw):
+    def counted(*args, **kw):
         calls[0] += 1
-        return original(self, *args, **kw)
-    monkeypatch.setattr(cls, name, counted)
+        return original(*args, **kw)
+    if isinstance(cls, dict):
+        monkeypatch.setitem(cls, name, counted)
+    else:
+        monkeypatch.setattr(cls, name, counted)
     return calls
 
 
 @pytest.mark.parametrize("where, cls, name", [
-    ("lowering", lower_module._Lowerer, "i_RealiserS"),
+    ("lowering", lowering.HANDLERS, ast.RealiserS),
     ("static checks", static_checks._Checker, "_reach"),
     ("checker", check_module._Checker, "i_RealiserS"),
 ])

@@ -1,17 +1,20 @@
 """Every IR node type has a handler in every consumer: the executor (its table and its control flow), the
 LM writer (its table), the text printer, and the JSON writer and reader (a round trip keeps the node's
-type). A node added to compiler/ir.py fails here until each consumer handles it and it has a sample."""
+type). A node added to compiler/ir.py fails here until each consumer handles it and it has a sample.
+Upstream, every instruction node type of compiler/ast.py has its lowering in the lowering's table."""
 
 from __future__ import annotations
 
 import dataclasses
 import inspect
 import io
+import re
+import typing
 
 import numpy as np
 import pytest
 
-from lmobj.compiler import ir
+from lmobj.compiler import ast, ir
 from lmobj.compiler.geometry import Pose
 
 #: every concrete node type of the IR (the classes of compiler/ir.py deriving from Node, but Motion)
@@ -94,3 +97,63 @@ def test_the_text_printer_and_the_json_writer_and_reader_handle_every_node(t):
     for f in dataclasses.fields(t):  # every field of the node made it through
         if f.name != "span":
             assert repr(getattr(back.body[0], f.name)) == repr(getattr(SAMPLES[t], f.name)), f.name
+
+
+# -- the lowering: one function per instruction node type ------------------------------------------------
+
+#: every instruction node type (what a program's instructions, and a TANTQUE's or COND's body, hold)
+INSTRUCTION_TYPES = set(typing.get_args(ast.Instruction))
+
+
+def test_the_instruction_types_are_found():
+    assert {ast.RealiserS, ast.RealiserC, ast.TantQue, ast.Assign} <= INSTRUCTION_TYPES
+    assert INSTRUCTION_TYPES == set(ast.KEYWORDS)  # every instruction has its keyword, and only they
+    assert all(issubclass(t, ast.Node) for t in INSTRUCTION_TYPES)
+
+
+def test_the_lowering_handles_every_instruction_and_nothing_else():
+    from lmobj.compiler import lower as compat
+    from lmobj.compiler import lowering
+
+    assert set(lowering.HANDLERS) == INSTRUCTION_TYPES
+    assert not {ast.Program, ast.CondClause, ast.Relation, ast.Via, ast.Garde, ast.Number} & set(lowering.HANDLERS)
+    assert compat.HANDLERS is lowering.HANDLERS and compat.lower is lowering.lower
+
+
+@pytest.mark.parametrize("t", sorted(INSTRUCTION_TYPES, key=lambda c: c.__name__), ids=lambda c: c.__name__)
+def test_each_instruction_is_lowered_by_the_function_named_after_it(t):
+    """``lower_<instruction>`` (RealiserC: lower_realiser_c), in a module of the lowering package, taking
+    the lowering's state and the instruction."""
+    from lmobj.compiler import lowering
+
+    handler = lowering.HANDLERS[t]
+    snake = re.sub(r"(?<!^)(?=[A-Z])", "_", t.__name__).lower()
+    assert handler.__name__ == f"lower_{snake}"
+    assert handler.__module__.startswith("lmobj.compiler.lowering.")
+    assert getattr(inspect.getmodule(handler), handler.__name__) is handler
+    assert list(inspect.signature(handler).parameters) == ["cx", "ins"]
+
+
+def test_the_lowering_dispatches_through_its_table(monkeypatch):
+    """Lowering the examples calls the table's function for each of their instructions (nested ones
+    too), in source order; they hold every instruction type but two."""
+    from conftest import example_programs
+    from lmobj.compiler import lowering
+    from lmobj.compiler.pipeline import compile_program
+
+    seen = []
+    for t, handler in list(lowering.HANDLERS.items()):
+        def traced(cx, ins, handler=handler):
+            if not cx.silent:  # not the silent runs of a loop body
+                seen.append(ins)
+            return handler(cx, ins)
+        monkeypatch.setitem(lowering.HANDLERS, t, traced)
+    met = set()
+    for path in example_programs():
+        seen.clear()
+        result = compile_program(path, target=None, stop_after="lower")
+        assert result.ok, (path, result.diagnostics)
+        expected = list(ast.walk_instructions(result.typed.program.instructions))
+        assert [id(i) for i in seen] == [id(i) for i in expected], path
+        met |= {type(i) for i in expected}
+    assert INSTRUCTION_TYPES - met <= {ast.SupprimerC, ast.VrfStatement}, met  # no example has these

@@ -92,7 +92,7 @@ def test_an_ir_file_that_breaks_an_invariant_is_refused(tmp_path):
 
 def test_the_compiler_verifies_what_it_lowers(monkeypatch):
     """A lowering that made a broken node is an internal error (E999), not an output."""
-    from lmobj.compiler import lower as lowering
+    from lmobj.compiler import lowering
 
     real = lowering.lower
 

@@ -511,7 +511,7 @@ def test_the_imposed_rotation_angle_is_exact_and_cheap(monkeypatch):
     # an edge through P turned about the x axis through P until it lies on the floor z = 0: the angle is
     # atan(-d_z / d_y), found from a handful of residual evaluations (a scan and a golden-section search
     # took ~300 before)
-    from lmobj.compiler import lower as L
+    from lmobj.compiler import contact as L
     from lmobj.compiler.geometry import Pose
     from lmobj.compiler.solve import Geo, Rel
     p = np.array([10.0, 20.0, 0.0])
@@ -526,7 +526,7 @@ def test_the_imposed_rotation_angle_is_exact_and_cheap(monkeypatch):
             calls.append(1)
             return residual(*args, **kw)
         monkeypatch.setattr(L, "relation_residual", counting)
-        got = L._Lowerer._rotation_angle(None, rel, Pose.identity(), Pose.identity(), np.array([1.0, 0, 0]), p)
+        got = L.rotation_angle(rel, Pose.identity(), Pose.identity(), np.array([1.0, 0, 0]), p)
         monkeypatch.setattr(L, "relation_residual", residual)
         assert got == pytest.approx(math.atan(-d[2] / d[1]), abs=1e-12)
         assert len(calls) <= 12, len(calls)

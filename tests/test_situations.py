@@ -77,9 +77,10 @@ def test_a_run_time_solve_on_the_nominal_model_is_the_compile_time_answer():
 
 
 def test_the_kind_table_is_the_one_of_the_solver_and_the_runtime():
-    from lmobj.compiler import lower, solve as solve_module
+    from lmobj.compiler import solve as solve_module
+    from lmobj.compiler.lowering import context
     assert S.KINDS["FACE"] == "plane" and S.KINDS["ARETE"] == "line" and S.KINDS["REPERE"] == "frame"
-    assert lower.entity_ref is S.entity_ref
+    assert context.entity_ref is S.entity_ref and context.geo is S.geo
     assert not hasattr(solve_module, "_KINDS")
 
 

@@ -1,0 +1,347 @@
+"""REALISER-C and SUPPRIMER-C (thesis §4.3), and the contacts GARDE watches (§2.3.3).
+
+REALISER-C follows §4.3.2: TR1 solves the contact situation (it updates the model); TR2 retreats by
+2 × INCERTITUDE along the seek direction; without MAINTENIR (and from a known pose) the mover first goes
+to TR1∘TR2, the approach; then the contact primitive (§4.3.1), with its parameters computed there
+(the pure computations: :mod:`lmobj.compiler.contact`). Each further relation of the contact situation
+that is itself a contact is sought after the first, keeping the ones before. EFFORT adds a compliant
+move; GARDE guards every motion of the instruction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import ast, contact, ir
+from ..diagnostics import Label
+from ..geometry import Pose, axis_angle_to_matrix, concat, normalize
+from ..solve import Motion, Rel, Solution, relation_residual, solve
+from ..world import Feature
+from .context import EPS, FORCE, MOMENT, SPEED_APPROACH, Lowering, Unknown
+from .values import axis_parts, check_constant, in_tool
+
+
+# == GARDE and MAINTENIR: which sensor axis watches a contact, with which signed threshold ==========
+def guards(cx: Lowering, sit, view: Pose) -> tuple:
+    """GARDE's contacts to stop on, seen from ``view``, the pose the move goes to (where they would occur)."""
+    base = cx.model.tool or cx.hint
+    out = []
+    try:
+        rels = cx.rels(sit, hint=True)
+    except Unknown:
+        cx.diags.error("E903", "GARDE needs the poses of its contacts before the program runs, to know which "
+                       "sensor to watch; they are known only at run time here", getattr(sit, "span", None),
+                       help="guard contacts with solids whose poses the program knows (not after "
+                            "RESTAURATION-BASE of a model saved by another session)")
+        return ()
+    for rel in rels:
+        k, s, _, _ = contact.contact_frame(rel, view, base)
+        out.append(ir.Guard(rel.text, k, s * FORCE))
+    return tuple(out)
+
+
+def kept_triple(rel: Rel, tool: Pose) -> ir.Maintained:
+    """A contact kept (§4.3.1's triples: axis, signed force, the direction it is made again along)."""
+    k, s, _, _ = contact.contact_frame(rel, tool)
+    return ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k])
+
+
+def maintained(cx: Lowering, sit, tool: Pose, *, hint: bool = False) -> tuple:
+    """MAINTENIR's contacts, seen from ``tool``."""
+    if sit is None:
+        return ()
+    return tuple(kept_triple(rel, tool) for rel in cx.rels(sit, hint=hint))
+
+
+# == REALISER-C =====================================================================================
+def lower_realiser_c(cx: Lowering, ins: ast.RealiserC) -> list:
+    """§4.3.2. The contact situation's first relation is the contact sought; each further relation
+    that is itself a contact (real faces, edges or vertices, one a face) is sought after it, in turn,
+    keeping the ones before; the others only place the approach (TR1). MAINTENIR's contacts are kept
+    throughout. The model ends where the robot ends (:mod:`lmobj.compiler.contact`). GARDE's contacts
+    are watched by every motion of the instruction (§2.3.3: they stop the motion): the first that stops
+    one ends the instruction — what is left of it runs only while ``(GARDE-ACTIVE)`` is false — and the
+    mover's pose is then known only at run time."""
+    kw = cx.kw(ins)
+    relations = cx.relations(ins.contact)
+    sensed = [0] + [i for i, r in enumerate(relations) if i > 0 and _is_contact(cx, r)]
+    out: list = []
+    for step, index in enumerate(sensed):
+        out += contact_step(cx, ins, index, sensed[:step], approach=step == 0)
+        if step == 0 and not out:
+            return []
+    if ins.effort is not None and out:
+        seek = out[-1].direction
+        conds = tuple((ir.SENSORS.index(c.left.axis), cx.expr(c.right)) for c in ins.effort.conditions)
+        out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * cx.inc_mm, **kw))
+    if ins.garde is not None and out:
+        out = guarded(out, kw)
+        if cx.model.tool is not None:
+            cx.hint = cx.model.tool
+        cx.model.forget_mover()
+    return out
+
+
+def guarded(nodes: list, kw: dict) -> list:
+    """A guarded instruction's motions: each after the first runs only if no GARDE contact stopped
+    the one before it."""
+    if len(nodes) < 2:
+        return nodes
+    return [nodes[0], ir.Cond(clauses=((ir.ENot(ir.EGuard()), tuple(guarded(nodes[1:], kw))),), **kw)]
+
+
+def _is_contact(cx: Lowering, r: ast.Relation) -> bool:
+    """A relation between real entities one of which is a face: a contact a primitive can make."""
+    a, b = cx.entity(r.left), cx.entity(r.right)
+    if not (isinstance(a, Feature) and isinstance(b, Feature) and a.real and b.real):
+        return False
+    return "FACE" in (a.kind.value, b.kind.value)
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """What a contact primitive is computed from (§4.3.2 step 5)."""
+
+    rel: Rel  # the contact sought
+    rels: list  # every relation that must hold after it (the contact situation's and those kept)
+    sol: Solution  # TR1: the nearest motion that satisfies ``rels``
+    tool0: Pose  # the tool pose ``rels`` were computed at: the model's, or the last known one
+    start: Pose  # where the primitive starts
+    seek: np.ndarray  # the direction (tool frame) the contact is sought along
+    rotation: tuple | None  # SUIVANT's imposed rotation (axis, point), tool frame
+    maintained: tuple  # the contacts kept (ir.Maintained)
+    known: bool = True  # ``tool0`` is the model's pose (false: the last known one)
+    rest: Pose | None = None  # the nominal motion from ``start`` to where TR1 leaves the mover (world)
+    guards: tuple = ()  # GARDE's
+
+
+def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, approach: bool) -> list:
+    """One contact primitive: the contact relation ``index`` of the situation, keeping MAINTENIR's
+    contacts and the relations ``before`` (sought already); with ``approach``, the approach move of
+    §4.3.2 steps 3-4 when there is no contact to keep."""
+    kw = cx.kw(ins)
+    found = _step_relations(cx, ins, before, approach=approach)
+    if found is None:
+        return []
+    rels, kept, tool0, known = found
+    sol = solve(rels + kept)  # TR1: the contact situation with the contacts kept (the model's update)
+    if not sol.ok:
+        if kept and solve(rels).ok:
+            _incompatible(cx, ins, rels, kept)
+        else:
+            cx.inconsistent(sol, ins.contact, ins)
+        return []
+    rel = rels[index]
+    kept_triples = tuple(kept_triple(r, tool0) for r in kept)
+    tr1 = sol.motion
+    tool1 = concat(tool0, tr1.pose())
+    out = []
+    # the parameters are those of the pose the primitive starts from (§4.3.2 step 5): TR1∘TR2 has
+    # TR1's orientation; with contacts to keep (or an unknown pose) there is no approach, the
+    # primitive starts where the tool is
+    direct = bool(kept_triples) or not known or not approach
+    garde = guards(cx, ins.garde.situation, tool1) if ins.garde else ()  # TR1's orientation: the approach's
+    seek, rotation = _seek(cx, ins, rel, tool0 if direct else tool1, tool0, direct)
+    if not direct:  # §4.3.2 steps 3-4: go near the contact first, at TR1∘TR2
+        tr2 = Pose.from_translation(-2.0 * cx.inc_mm * (tool1.R @ seek))
+        approach_move = Motion.from_pose(concat(tr1.pose(), tr2), tr1.C)
+        # the approach stops early if the contact is made on the way (the fixture nearer than the model
+        # says: within the uncertainty); then the primitive starts in contact
+        k = int(np.argmax(np.abs(seek)))
+        own = ir.Guard(rel.text, k, FORCE if seek[k] < 0 else -FORCE, garde=False)
+        saved = cx.model.copy()
+        out.append(cx.frame_move(approach_move, kw, solved=ir.Solved(approach_move.pose(), "approach"),
+                                 speed=SPEED_APPROACH, mode="CARTESIEN", guards=(own,) + garde))
+        start = cx.model.tool
+        cx.model = saved  # the model follows TR1, the nominal outcome of the whole instruction
+        rest = concat(approach_move.pose().inverse(), tr1.pose())  # the primitive's own: TR1 ∘ (TR1∘TR2)⁻¹
+    else:
+        start, rest = tool0, None
+    out.append(primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
+                                            known, rest, garde)))
+    return out
+
+
+def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *, approach: bool) -> tuple | None:
+    """(the contact situation's relations, those to keep, the tool pose they were computed at, whether
+    that is the model's pose) — from the last known pose when the mover's is known only at run time
+    (W006); None after E903, when the poses of the contact are not known at all."""
+    keep = ins.maintenir.situation if ins.maintenir else None
+    try:
+        rels, kept = _contact_rels(cx, ins.contact, keep, before)
+        return rels, kept, cx.model.tool, True
+    except Unknown as u:
+        found = None
+        if u.moving and cx.hint is not None:  # from the last known pose (after control flow)
+            try:
+                found = _contact_rels(cx, ins.contact, keep, before, hint=True)
+            except Unknown:
+                found = None
+        if found is None:
+            cx.diags.error("E903", "REALISER-C needs the poses of its contact before the program runs, to "
+                           "compute its parameters (§4.3.2); they are known only at run time here", ins.span,
+                           help="contact solids whose poses the program knows (not after RESTAURATION-BASE "
+                                "of a model saved by another session)")
+            cx.model.forget_mover()
+            return None
+        if approach:
+            cx.diags.warning("W006", "the mover's pose is known only at run time here: the contact's "
+                             "parameters are computed from its last known pose, and the contact is sought from "
+                             "where the robot is, with no approach move", ins.span,
+                             help="precede the REALISER-C with a REALISER-S that fixes the pose, or keep the "
+                                  "corrections before it small")
+        return found[0], found[1], cx.hint, False
+
+
+def _contact_rels(cx: Lowering, contact_sit, keep, before: list, *, hint: bool = False) -> tuple[list, list]:
+    """(the contact situation's relations, the relations to keep: MAINTENIR's and those sought before)."""
+    rels = cx.rels(contact_sit, hint=hint)
+    kept = (cx.rels(keep, hint=hint) if keep is not None else []) + [rels[i] for i in before]
+    return rels, kept
+
+
+def _incompatible(cx: Lowering, ins, rels: list, kept: list) -> None:
+    """MAINTENIR's contacts cannot all hold once the new contact is made: the contact alone would break
+    the ones it is not compatible with."""
+    alone = solve(rels).motion
+    broken = [r for r in kept if not relation_residual(r, alone).ok] or kept
+    labels = [Label(r.span, "kept here") for r in broken if r.span is not None]
+    cx.diags.error("E907", "this contact cannot be made while keeping the contacts of MAINTENIR",
+                   rels[0].span or ins.span, labels=labels,
+                   notes=[f"making {rels[0].text} breaks {r.text}" for r in broken],
+                   help="keep only the contacts the new one is compatible with, or break them first "
+                        "(SUPPRIMER-C)")
+
+
+def _seek(cx: Lowering, ins, rel: Rel, tool1: Pose, tool0: Pose, direct: bool) -> tuple[np.ndarray, tuple | None]:
+    """The direction (tool frame) the contact is sought along, and an imposed rotation (axis, point),
+    seen from the pose ``tool1`` the contact is solved at (``tool0``: the pose ``rel`` was computed
+    at; ``direct``: the primitive starts there, with no approach move)."""
+    if ins.suivant is not None:
+        d = ins.suivant.direction
+        if not ast.is_rotation(d):
+            check_constant(cx, d.vector, "the direction")
+            v = normalize(in_tool(cx, d.vector, tool1))
+            travel = contact.travel(rel, tool0, tool1, v) if direct else 2.0 * cx.inc_mm
+            return contact.snapped(v, travel, cx.inc_mm, cx.inc_deg), None
+        point, vector = axis_parts(d)
+        check_constant(cx, vector, "the rotation axis")
+        check_constant(cx, point)
+        axis = normalize(in_tool(cx, vector, tool1))
+        return contact.principal_seek(rel, tool1), (axis, in_tool(cx, point, tool1, point=True))
+    return contact.principal_seek(rel, tool1), None
+
+
+def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
+    """The contact primitive from ``p.start`` (§4.3.1, its parameters §4.3.2 step 5), and the model
+    where it leaves the mover."""
+    rel, seek, start = p.rel, p.seek, p.start
+    a_start = contact.mover_at(rel, p.tool0, start)  # the mover's feature where the primitive starts
+    k_axis = int(np.argmax(np.abs(seek)))
+    threshold = FORCE if seek[k_axis] < 0 else -FORCE  # fcorf: > 0 moves against its axis
+    # §4.3.2: twice the distance to the contact ("cette valeur est doublée"), that distance counted with
+    # the world's INCERTITUDE: the fixture may be that much farther, and tilted
+    dis_max = 2.0 * (contact.travel(rel, p.tool0, start, seek) + cx.inc_mm)
+    rotation_frame = contact.rotation_frame(rel, a_start, start)
+    rot_axis = rot_point = angle = None
+    if p.rotation is not None:
+        rot_axis, rot_point = p.rotation
+        angle = contact.rotation_angle(rel, p.tool0, start, rot_axis, rot_point)
+        if angle < 0:  # orient the axis so that the contact is made turning positively about it
+            rot_axis, angle = -rot_axis, -angle
+        dis_max = 2.0 * (angle + math.radians(cx.inc_deg))
+    motion, rest = p.sol.motion, p.rest  # with an approach, the primitive comes back to TR1 (module contact)
+    if rest is None:
+        motion = _reached(cx, ins, p, rotation_frame, (rot_axis, rot_point, angle))
+        rest = motion.pose()
+    normal = a_start.direction if rel.type in ("plane-point", "plane-line") else rel.b.direction
+    oblique = p.rotation is None and contact.oblique(start.R @ seek, normal)
+    solved = _update_model(cx, p, motion, rest, oblique)
+    return ir.Contact(kind=contact.PRIMITIVE_KIND[rel.type], direction=seek, axis=k_axis, sensor=k_axis,
+                      threshold=threshold, dis_max=dis_max, eps=EPS, irot=contact.irot(rel, a_start, start, k_axis),
+                      rotation_frame=rotation_frame, rotation=rot_axis, rotation_point=rot_point,
+                      moment_limit=MOMENT, maintained=p.maintained, suivant=ins.suivant is not None,
+                      guards=p.guards, mover=cx.mover_names(), solved=solved,
+                      model_after=cx.model_after() if cx.model.tool is not None else None, **cx.kw(ins))
+
+
+def _reached(cx: Lowering, ins, p: Primitive, rotation_frame: np.ndarray, rotation: tuple) -> Motion:
+    """Where the primitive leaves the mover, from where the tool is: along the seek direction, turning
+    about the rotation frame (or SUIVANT's ``rotation``: axis, point, angle), the kept contacts made
+    again along their directions (:func:`lmobj.compiler.contact.reached`); TR1 when it cannot (W007)."""
+    start = p.start
+    if p.rotation is not None:
+        rot_axis, rot_point, angle = rotation
+        R = axis_angle_to_matrix(start.R @ rot_axis, angle)
+        centre, dirs = start.apply(rot_point), []
+    else:
+        R, centre, dirs = p.sol.motion.R, start.apply(rotation_frame), [start.R @ p.seek]
+    dirs = [R @ d for d in dirs + [start.R @ m.direction for m in p.maintained]]
+    reached = contact.reached(p.rels, R, centre, dirs)
+    if reached is None:
+        cx.diags.warning("W007", "the contact primitive's moves cannot reach the pose that satisfies this "
+                         "situation: the model takes the nearest pose", ins.span,
+                         help="seek the contact along a direction that can reach it (SUIVANT), or keep "
+                              "fewer contacts")
+        return p.sol.motion
+    return reached
+
+
+def _update_model(cx: Lowering, p: Primitive, motion: Motion, rest: Pose, oblique: bool) -> ir.Solved:
+    """The model after the primitive, and the solver's account of it."""
+    sol = p.sol
+    residuals = tuple((r.relation, r.distance, r.angle) for r in sol.residuals)
+    if p.known:
+        cx.model.move(motion.pose())
+        if oblique:  # where the contact is found decides where the mover ends: known at run time; the
+            cx.hint = cx.model.tool  # model keeps the nominal outcome, and what is solved from it
+            cx.model.mover_floating = True  # becomes an absolute target or a run-time solve
+        return ir.Solved(rest, sol.method, residuals, sol.dof_left, tuple(sol.warnings))
+    # where the contact leaves the mover is known only if the contact situation fixes it
+    if sol.dof_left == 0:
+        cx.model.place_tool(concat(p.tool0, motion.pose()))
+    elif cx.model.mover_floating:  # a nominal pose, still floating
+        cx.model.move(motion.pose())
+    return ir.Solved(None, sol.method, residuals, sol.dof_left, tuple(sol.warnings))
+
+
+# == SUPPRIMER-C ====================================================================================
+def lower_supprimer_c(cx: Lowering, ins: ast.SupprimerC) -> list:
+    """Leave a contact (§4.3): by 2 × INCERTITUDE along the contact's away axis (or SUIVANT's
+    direction), keeping MAINTENIR's contacts."""
+    kw = cx.kw(ins)
+    keep = ins.maintenir.situation if ins.maintenir else None
+    tool = cx.model.tool
+    try:
+        rels = cx.rels(ins.contact)
+        kept = maintained(cx, keep, tool)
+    except Unknown as u:
+        rels = None
+        if u.moving and cx.hint is not None:  # the away direction from the last known pose
+            try:
+                rels = cx.rels(ins.contact, hint=True)
+                kept = maintained(cx, keep, cx.hint, hint=True)
+                tool = cx.hint
+            except Unknown:
+                rels = None
+        if rels is None:
+            cx.diags.error("E903", "SUPPRIMER-C needs the poses of its contact before the program runs, to "
+                           "know which way to move away", ins.span,
+                           help="give the direction: (SUIVANT (x y z)), in the tool frame")
+            cx.model.forget_mover()
+            return []
+    if ins.suivant is not None and not ast.is_rotation(ins.suivant.direction):
+        away = normalize(in_tool(cx, ins.suivant.direction.vector, tool))
+    else:
+        away = -contact.principal_seek(rels[0], tool)
+    distance = 2.0 * cx.inc_mm
+    motion = None
+    if cx.model.tool is not None:
+        motion = Pose.from_translation(tool.R @ away * distance)
+        cx.model.move(motion)
+    return [ir.BreakContact(direction=away, distance=distance, maintained=kept, eps=EPS,
+                            mover=cx.mover_names(), solved=ir.Solved(motion, "retreat"),
+                            model_after=cx.model_after() if motion is not None else None, **kw)]
