@@ -40,7 +40,7 @@ def in_process(path: Path, repeat: int) -> tuple[float, float]:
 
     from lmobj.compiler import ir, pipeline
     from lmobj.compiler.diagnostics import Diagnostics
-    from lmobj.compiler.lower import lower
+    from lmobj.compiler.lowering import lower
     from lmobj.targets import lm
 
     totals, lowers = [], []
@@ -62,11 +62,11 @@ def in_process(path: Path, repeat: int) -> tuple[float, float]:
 
 def steps(repeat: int) -> list[tuple[str, int, str, float]]:
     """(step letter, line, instruction, median ms) for each instruction of the simplified program."""
-    from lmobj.compiler import lower as lower_module
     from lmobj.compiler import pipeline
+    from lmobj.compiler.lowering.context import Lowering
 
     times: dict[int, list[float]] = {}
-    original = lower_module._Lowerer.instruction
+    original = Lowering.instruction
 
     def timed(self, ins):
         t0 = time.perf_counter()
@@ -75,13 +75,13 @@ def steps(repeat: int) -> list[tuple[str, int, str, float]]:
         finally:
             times.setdefault(ins.span.start, []).append(time.perf_counter() - t0)
 
-    lower_module._Lowerer.instruction = timed
+    Lowering.instruction = timed
     try:
         for _ in range(repeat + 1):
             result = pipeline.compile_program(SIMPLIFIED, target="lm")
             assert result.ok
     finally:
-        lower_module._Lowerer.instruction = original
+        Lowering.instruction = original
     text = SIMPLIFIED.read_text(encoding="utf-8")
     rows = []
     for start, samples in sorted(times.items()):

@@ -1,6 +1,6 @@
 """planifie against simplifie: the planned Annexe A program's three SUIVANT (rotation …) contacts against the
 simplified program, compiled through lowering (no static checks), with the imposed angle in closed form
-(compiler/lower.py) and with the former scan (181 samples and a golden-section search), in one run.
+(compiler/contact.py) and with the former scan (181 samples and a golden-section search), in one run.
 
     python benchmarks/planifie.py [--repeat 9]
 
@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lmobj.compiler import lower as L
+from lmobj.compiler import contact as L
 from lmobj.compiler.pipeline import compile_program
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "annexe-a"
 
 
-def former(self, rel, tool0, start, axis_tool, point_tool):
+def former(rel, tool0, start, axis_tool, point_tool):
     """The former imposed angle: one-degree samples over ±90°, then a golden-section search."""
     axis_w, point_w = start.R @ axis_tool, start.apply(point_tool)
     a0 = rel.a.moved(L.Motion.from_pose(L.concat(tool0.inverse(), start), np.zeros(3)))
@@ -51,18 +51,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=9)
     args = ap.parse_args()
-    closed = L._Lowerer._rotation_angle
+    closed = L.rotation_angle
     kw = dict(target="lm", stop_after="lower")
     for f in ("planifie", "simplifie"):
         compile_program(EXAMPLE / f"{f}.lmo", **kw)
     times = {k: [] for k in ("planifie", "planifie, former scan", "simplifie")}
     for _ in range(args.repeat):
         for k in times:
-            L._Lowerer._rotation_angle = former if "former" in k else closed
+            L.rotation_angle = former if "former" in k else closed
             t0 = time.perf_counter()
             compile_program(EXAMPLE / f"{k.split(',')[0]}.lmo", **kw)
             times[k].append(time.perf_counter() - t0)
-    L._Lowerer._rotation_angle = closed
+    L.rotation_angle = closed
     m = {k: statistics.median(v) * 1e3 for k, v in times.items()}
     print("| program | compile through lowering (ms) | / simplifie |")
     print("|---|---:|---:|")

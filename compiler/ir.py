@@ -1,5 +1,5 @@
 """The IR: what a program does, as frame moves, joint moves, gripper actions, binds, contact primitives,
-checks and control flow (docs/ir.md). Built by :mod:`.lower`; read by the targets.
+checks and control flow (docs/ir.md). Built by :mod:`.lowering`; read by the targets.
 
 Nodes are frozen dataclasses sharing :class:`Node` (the source keyword ``instr`` and the ``span`` of the
 instruction that made them). Geometry is in millimetres; vectors of a contact primitive are in the tool
