@@ -11,10 +11,9 @@ import time
 import pytest
 
 from conftest import EXAMPLES
-from lmobj.compiler import ast
+from lmobj.compiler import ast, lowering
 from lmobj.compiler import check as check_module
 from lmobj.compiler.checking import state as check_state
-from lmobj.compiler import lower as lower_module
 from lmobj.compiler import static_checks
 from lmobj.compiler.pipeline import compile_program
 
@@ -45,9 +44,9 @@ def _count(monkeypatch, cls, name) -> list:
     calls = [0]
     original = cls[name] if isinstance(cls, dict) else getattr(cls, name)
 
-    def counted(self, *args, **kw):
+    def counted(*args, **kw):
         calls[0] += 1
-        return original(self, *args, **kw)
+        return original(*args, **kw)
     if isinstance(cls, dict):
         monkeypatch.setitem(cls, name, counted)
     else:
@@ -56,7 +55,7 @@ def _count(monkeypatch, cls, name) -> list:
 
 
 @pytest.mark.parametrize("where, cls, name", [
-    ("lowering", lower_module._Lowerer, "i_RealiserS"),
+    ("lowering", lowering.HANDLERS, ast.RealiserS),
     ("static checks", static_checks._Checker, "_reach"),
     ("checker", check_module.HANDLERS, ast.RealiserS),
 ])
