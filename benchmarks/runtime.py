@@ -7,16 +7,23 @@
    goal, no sensor). Success: Annexe A — the true cube within 0.5 mm / 0.5° of the true corner's target;
    goujon — the true peg's tip within 0.5 mm of the true hole's bottom, its axis within 0.6 mm of the
    hole's along each of the hole's sides (0.5 mm clearance each way: the peg is inserted). A run that fails (exit 3) is a failure.
+   ``--incertitude world`` (the default) compiles each program once, against its world as shipped
+   (INCERTITUDE 1 mm, 1°, whatever the level it then meets); ``--incertitude level`` compiles it for each
+   level against a copy of its world that declares that level as its INCERTITUDE (thesis §2.2: the
+   uncertainty the programmer declares is the cell's; it sets the searches' dis-max and the tolerances of
+   VRF-SITUATION and of the guards).
 
-    python benchmarks/runtime.py [--seeds 50] [--repeat 3] [--jobs 2]
+    python benchmarks/runtime.py [--seeds 50] [--repeat 3] [--jobs 2] [--incertitude world|level] [--only NAME]
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import re
 import statistics
 import sys
+import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -35,14 +42,29 @@ LEVELS = [(0.5, 0.5), (1.0, 1.0), (2.0, 2.0)]
 _compiled = {}
 
 
-def _compile(path: str):
+def _world_of(path: Path) -> Path:
+    m = re.search(r'\(INIT-GEO\s+"([^"]+)"\)', path.read_text(encoding="utf-8"))
+    return (path.parent / m.group(1)).resolve()
+
+
+def _compile(path: str, declared: tuple[float, float] | None = None):
+    """The program compiled against its world, or against a copy of it whose INCERTITUDE is ``declared``."""
     from lmobj.compiler.pipeline import compile_program
 
-    if path not in _compiled:
-        r = compile_program(ROOT / path, target=None, allow=(ROOT / "examples",))  # variants/: the examples' worlds
+    key = (path, declared)
+    if key not in _compiled:
+        world = None
+        if declared is not None:
+            shipped = _world_of(ROOT / path)
+            text, n = re.subn(r"^\(INCERTITUDE [^)]*\)", f"(INCERTITUDE {declared[0]:g} {declared[1]:g})",
+                              shipped.read_text(encoding="utf-8"), flags=re.M)
+            assert n == 1, shipped
+            world = Path(tempfile.mkdtemp(prefix="lmobj-bench-")) / shipped.name
+            world.write_text(text, encoding="utf-8")
+        r = compile_program(ROOT / path, target=None, world=world, allow=(ROOT / "examples",))  # variants/: the examples' worlds
         assert r.ok, r.diagnostics
-        _compiled[path] = r
-    return _compiled[path]
+        _compiled[key] = r
+    return _compiled[key]
 
 
 def _pose(d):
@@ -73,8 +95,8 @@ def _run(job):
     from lmobj.runtime.executor import Options
     from lmobj.runtime.run import execute
 
-    path, kind, level, seed = job
-    r = _compile(path)
+    path, kind, level, seed, declared = job
+    r = _compile(path, declared)
     report = execute(r.ir, r.world, Options(uncertainty=level, seed=seed), model_dir=Path("/tmp"))
     return job, success(report, kind), report.sim_time_s, report.wall_time_s
 
@@ -85,28 +107,32 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--skip-rtf", action="store_true")
+    ap.add_argument("--incertitude", choices=("world", "level"), default="world",
+                    help="compile against the shipped world, or against its copy declaring each level")
+    ap.add_argument("--only", action="append", help="run only the programs whose name contains this")
     args = ap.parse_args()
     if not args.skip_rtf:
         print("| example | simulated (s) | wall, median (s) | real-time factor |")
         print("|---|---:|---:|---:|")
         for ex in EXAMPLES:
             path = f"examples/{ex}.lmo"
-            _run((path, "none", (0.0, 0.0), 0))  # warm-up: imports, caches
-            runs = [_run((path, "none", (0.0, 0.0), 0)) for _ in range(args.repeat)]
+            _run((path, "none", (0.0, 0.0), 0, None))  # warm-up: imports, caches
+            runs = [_run((path, "none", (0.0, 0.0), 0, None)) for _ in range(args.repeat)]
             sim = runs[0][2]
             wall = statistics.median(r[3] for r in runs)
             print(f"| {ex} | {sim:.2f} | {wall:.2f} | {sim / wall:.1f}× |", flush=True)
         print()
         sys.stdout.flush()
-    jobs = [(path, kind, level, seed) for name, (path, kind) in PROGRAMS.items() for level in LEVELS
-            for seed in range(args.seeds)]
+    programs = {name: v for name, v in PROGRAMS.items() if not args.only or any(o in name for o in args.only)}
+    jobs = [(path, kind, level, seed, level if args.incertitude == "level" else None)
+            for name, (path, kind) in programs.items() for level in LEVELS for seed in range(args.seeds)]
     results = {}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for job, ok, _, _ in pool.map(_run, jobs, chunksize=4):
             results.setdefault((job[0], job[2]), []).append(ok)
     print(f"| program | {' | '.join(f'{p:g} mm / {a:g}°' for p, a in LEVELS)} |")
     print("|---|" + "---:|" * len(LEVELS))
-    for name, (path, _) in PROGRAMS.items():
+    for name, (path, _) in programs.items():
         cells = []
         for level in LEVELS:
             oks = results[(path, level)]

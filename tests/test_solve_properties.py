@@ -226,12 +226,15 @@ def test_consistent_situations_are_solved(seed, kinds):
     # bit-identical when solved again
     again = solve(rels)
     assert np.array_equal(again.motion.pose().matrix(), sol.motion.pose().matrix())
-    # and from the result, nothing more to do (to rounding: three point-plane relations at a few hundred mm,
-    # residuals 3e-11 mm, are solved again with a 1.3e-9 mm move, seed 536870912)
+    # and from the result, nothing more to do, to rounding relative to the coordinates involved (three
+    # point-plane relations with residuals of 3e-11 mm are solved again with a 1.3e-9 mm move, seed
+    # 536870912; three plane-point ones whose mover's centre is 270 m away with a 8.9e-8 mm one, 12329221)
     moved = [replace(r, a=r.a.moved(sol.motion)) for r in rels]
     still = solve(moved)
     assert still.ok and still.motion.angle <= 1e-9
-    assert np.linalg.norm(still.motion.t) <= 1e-8
+    scale = max([float(np.linalg.norm(still.motion.C))] + [float(np.linalg.norm(g.point)) for r in moved
+                                                          for g in (r.a, r.b)])
+    assert np.linalg.norm(still.motion.t) <= 1e-8 + 1e-12 * scale, scale
 
 
 @settings(max_examples=examples(100))
