@@ -9,9 +9,9 @@
    hole's along each of the hole's sides (0.5 mm clearance each way: the peg is inserted). A run that fails (exit 3) is a failure.
    ``--incertitude world`` (the default) compiles each program once, against its world as shipped
    (INCERTITUDE 1 mm, 1°, whatever the level it then meets); ``--incertitude level`` compiles it for each
-   level against a copy of its world that declares that level as its INCERTITUDE (thesis §2.2: the
-   uncertainty the programmer declares is the cell's; it sets the searches' dis-max and the tolerances of
-   VRF-SITUATION and of the guards).
+   level against a copy of its world that declares that level as its INCERTITUDE (the uncertainty of
+   position the programmer declares for the cell, thesis §2.4.3.1; it sets the searches' dis-max and the
+   tolerances of VRF-SITUATION and of the guards).
 
     python benchmarks/runtime.py [--seeds 50] [--repeat 3] [--jobs 2] [--incertitude world|level] [--only NAME]
 """

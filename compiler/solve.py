@@ -190,9 +190,6 @@ class Residual:
     def exact(self) -> bool:
         return self.distance <= TOL and self.angle <= TOL
 
-    def worst(self, tol: float = TOL) -> bool:
-        return self.distance > tol or self.angle > tol
-
 
 def _angle(u, v) -> float:
     """The angle in [0, π] between two unit 3-vectors, accurate near 0 and π (atan2 of |u × v| and u·v)."""

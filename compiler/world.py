@@ -271,12 +271,6 @@ class World(Namespace):
 
 # == building ======================================================================================
 
-def default_world(base_dir: Path) -> World:
-    """A world with nothing but the default robot (used by tests and `lmobj solve`)."""
-    diags = Diagnostics()
-    return build_world(None, diags, base_dir=base_dir)
-
-
 def build_world(wf: ast.WorldFile | None, diags: Diagnostics, *, base_dir: Path,
                 roots: tuple[Path, ...] = ()) -> World:
     """``roots``: the folders, besides ``base_dir`` (the world's), that its URDF and meshes may be in."""
