@@ -60,12 +60,12 @@ def assert_conform(ir, lm) -> None:
         assert dist <= POS_MM and ang <= ANG_DEG, (name, dist, ang)
 
 
-REPRESENTATIVE = sampled([  # the first and the last in the default suite; all of them and more under -m slow
+REPRESENTATIVE = sampled([  # the last in the default suite (goujon: the test below); all and more under -m slow
     (EXAMPLES / "goujon" / "goujon.lmo", 0),  # the chamfer loop: TANTQUE, COND, CORRIGER, guards
     (EXAMPLES / "annexe-a" / "planifie.lmo", 1),  # SUIVANT translations and rotations, MAINTENIR
     (HERE / "simplifie-incline.lmo", 0),  # a corner turned 35° and tilted 6°
     (HERE / "effort-supprimer.lmo", 1),  # EFFORT, SUPPRIMER-C, corrections in a loop and a COND, models
-], lambda v: v[0].stem in ("goujon", "effort-supprimer"))
+], lambda v: v[0].stem == "effort-supprimer")
 
 
 @pytest.mark.parametrize("program,seed", REPRESENTATIVE, ids=lambda p: getattr(p, "stem", str(p)))

@@ -81,7 +81,8 @@ def test_cube_is_placed(tmp_path):
     assert dist < 1.0 and ang < 0.5
 
 
-@pytest.mark.parametrize("example", ["bas-niveau/bas-niveau", "figure-3-2/figure-3-2", "figure-3-4/figure-3-4"])
+@pytest.mark.parametrize("example", sampled(["bas-niveau/bas-niveau", "figure-3-2/figure-3-2", "figure-3-4/figure-3-4"],
+                                             lambda e: not e.startswith("bas-niveau")))
 def test_other_examples_run_to_their_end(example, tmp_path):
     report = run(EX / f"{example}.lmo", tmp_path)
     assert report.status == "ok", report.failure

@@ -280,6 +280,20 @@ def test_a_consistent_situation_that_needs_a_large_turn_is_solved():
         174838, ["point-line", "point-line", "plane-point", "point-line"])
 
 
+@pytest.mark.xfail(strict=True, reason="a least-squares minimum within tolerance is accepted before an exact "
+                   "solution elsewhere (issue 12)")
+def test_a_consistent_situation_is_not_settled_within_tolerance_when_an_exact_solution_exists():
+    """Found by `-m slow` under another Hypothesis version: the local solve from a relation's own solution
+    ends 5.7 µm off (within ACCEPT_MM, so accepted) where a cube-rotation start reaches an exact solution.
+    Trying every start before accepting such a minimum fixes it but makes situations that are consistent
+    only to their written decimals 15x slower (7 ms to 143 ms for tests/test_solve.py's SPARE); trying
+    only the relations' own solutions does not fix it."""
+    rels, _, _ = consistent(np.random.default_rng(12872), ["plane-line", "plane-line", "point-plane", "plane-line"])
+    sol = solve(rels)
+    assert sol.ok
+    assert max(r.distance for r in sol.residuals) <= 1e-9
+
+
 # -- the nearest solution, against SLSQP's from the same start ----------------------------------------
 
 def _no_farther_than_slsqp(seed, kinds):
