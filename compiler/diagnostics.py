@@ -5,8 +5,9 @@ Passes never print. They append :class:`Diagnostic` values to a :class:`Diagnost
 them with :func:`render_human` (``file:line:col: error[E101]: message``, the source line, a caret
 underline, ``note:`` and ``help:`` lines) or :func:`render_json`.
 
-Every code is declared once, in :data:`CODES`, with a one-line description; ``docs/diagnostics.md``
-documents each with a bad and a fixed example (a test keeps the two in step).
+Every code is declared once, in :mod:`lmobj.compiler.codes` (a named constant and a one-line description,
+:data:`CODES` here); ``docs/diagnostics.md`` documents each with a bad and a fixed example (a test keeps the
+two in step).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Iterable, Iterator
 
+from . import codes
 from .limits import LINE_WINDOW, MAX_ERRORS
 from .source import Span
 
@@ -25,111 +27,8 @@ class Severity(str, Enum):
     WARNING = "warning"
 
 
-#: code -> one-line description. Codes are stable: never renumber, only add.
-CODES: dict[str, str] = {
-    # -- syntax (the parse pass) ------------------------------------------------------------------
-    "E001": "invalid character or token",
-    "E002": "unexpected token",
-    "E003": "unclosed parenthesis",
-    "E004": "unmatched closing parenthesis",
-    "E006": "unknown instruction",
-    "E007": "relation without SUR",
-    "E008": "clause not allowed in this instruction",
-    "E009": "clause given twice",
-    "E010": "operator needs spaces around it",
-    "E011": "unterminated string",
-    "E012": "malformed number",
-    "E013": "unknown or repeated keyword argument",
-    "E014": "wrong number of components",
-    "E015": "unknown clause or keyword",
-    "E016": "text outside any form",
-    "E017": "nested too deeply",
-    # -- names ------------------------------------------------------------------------------------
-    "E101": "unknown name",
-    "E102": "ambiguous short name",
-    "E103": "name declared twice",
-    "E104": "wrong kind of entity",
-    "E105": "malformed qualified name",
-    # -- relations and who moves (thesis §3.5) -----------------------------------------------------
-    "E201": "both sides of a relation move",
-    "E202": "neither side of a relation moves",
-    "E203": "both sides of a relation belong to the same solid",
-    "E204": "a frame related to something that is not a frame",
-    "E205": "contact relation between entities that are not both real",
-    "E206": "contact type has no contact primitive",
-    "E207": "situation form not allowed here",
-    # -- holding (flow-sensitive) -----------------------------------------------------------------
-    "E301": "SAISIR while already holding an object",
-    "E302": "LACHER while holding nothing",
-    "E303": "object of SAISIR cannot be inferred",
-    "E304": "grasping a fixed solid",
-    "E305": "named object does not match the situation",
-    "E306": "ASSEMBLER of solids that cannot move together",
-    # -- robot and joints -------------------------------------------------------------------------
-    "E401": "wrong number of joint coordinates",
-    "E402": "joint coordinate outside the joint's limits",
-    "E403": "robot description cannot be used",
-    # -- expressions and variables ----------------------------------------------------------------
-    "E501": "variable used before assignment",
-    "E502": "type mismatch",
-    "E503": "malformed EFFORT condition",
-    "E504": "CORRIGER without SUIVANT or AMPLITUDE",
-    "E505": "variable assigned a value of another type",
-    "E506": "world values must be constants",
-    "E507": "a direction that is the zero vector",
-    "E508": "a constant out of range",
-    # -- world files ------------------------------------------------------------------------------
-    "E601": "invalid geometry",
-    "E602": "face polygon not on its plane",
-    "E603": "malformed polyhedron",
-    "E604": "missing or repeated declaration",
-    "E605": "world file cannot be found or read",
-    "E606": "input file cannot be read",
-    "E607": "a file outside the folders a program may read",
-    # -- program structure ------------------------------------------------------------------------
-    "E701": "INIT-GEO misplaced or repeated",
-    "E702": "instruction after FIN-GEO",
-    "E703": "RESTAURATION-BASE with nothing saved",
-    "E704": "named situation used before its definition or defined twice",
-    # -- solving (docs/solver.md) ----------------------------------------------------------------------
-    "E801": "inconsistent situation",
-    "E802": "the chosen solver method finds no solution",
-    # -- lowering and targets --------------------------------------------------------------------
-    "E901": "the LM target cannot express a run-time solve",
-    "E903": "contact parameters need a pose known before the program runs",
-    "E904": "a constant value is needed",
-    "E905": "a target depends on several corrected solids",
-    "E906": "the LM target cannot express this motion",
-    "E907": "a contact incompatible with a kept one",
-    # -- static checks of the IR before running (compiler/static_checks.py) ------------------------
-    "E951": "tool target out of the robot's reach",
-    "E952": "transfer through a fixed solid",
-    "E953": "contact made off the bounded face",
-    "E954": "the robot starts inside a fixed solid",
-    # -- warnings ---------------------------------------------------------------------------------
-    "W001": "vector normalised",
-    "W002": "value of VRF-SITUATION unused",
-    "W003": "polyhedron is not convex",
-    "W004": "model restored from a file not written by this program",
-    "W005": "mesh file not found",
-    "W006": "contact parameters from the last known pose",
-    "W007": "a contact move cannot reach the situation's pose",
-    "W951": "contact sought nearly parallel to its plane",
-    "W952": "implausibly large dis-max",
-    # -- LM programs (`lmobj run prog.lm`) ---------------------------------------------------------
-    "L001": "LM syntax error",
-    "L002": "LM comment never closed",
-    "L101": "LM name not declared",
-    "L102": "LM name declared twice",
-    "L103": "LM name cannot be assigned",
-    "L201": "LM type mismatch",
-    "L202": "unknown LM function",
-    "L203": "wrong number of arguments to an LM function",
-    "L301": "no world for the LM program",
-    "L302": "LM OBJET names no solid of the world",
-    # -- compiler bugs ----------------------------------------------------------------------------
-    "E999": "internal compiler error",
-}
+#: code -> one-line description: :data:`lmobj.compiler.codes.REGISTRY`, where every code is declared.
+CODES: dict[str, str] = codes.REGISTRY
 
 
 @dataclass(frozen=True, slots=True)
@@ -227,7 +126,8 @@ def internal_error(exc: BaseException, where: str) -> Diagnostic:
     frame = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
     if os.environ.get("LMOBJ_DEBUG"):
         traceback.print_exception(exc, file=sys.stderr)
-    return Diagnostic(Severity.ERROR, "E999", f"internal compiler error while {where}: {type(exc).__name__}: {exc}",
+    return Diagnostic(Severity.ERROR, codes.INTERNAL_ERROR,
+                      f"internal compiler error while {where}: {type(exc).__name__}: {exc}",
                       None, notes=(f"raised at {Path(frame.filename).name}:{frame.lineno}",) if frame else (),
                       help="this is a bug in lmobj, not in your program: please report it with the input files "
                            "(set LMOBJ_DEBUG=1 to see the traceback)")

@@ -19,19 +19,20 @@ COMMANDS = {"lmobj.compiler.cli", "lmobj.compiler.solve_command", "lmobj.runtime
 
 #: what the runtime may import from the compiler: the IR, the world model, the situations and the solver (situations, solve, nearest), the
 #: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, convex pieces, spans,
-#: diagnostics, names, files, what the commands share). Never a pass (parse, check, lower and its lowering/ modules, the static
+#: diagnostics and their codes, names, files, what the commands share). Never a pass (parse, check, lower and its lowering/ modules, the static
 #: checks, the contact parameters): the IR carries what they decided.
 RUNTIME_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
     "ir", "world", "situations", "solve", "nearest", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
-    "diagnostics", "names", "files", "command", "convex")}
+    "diagnostics", "codes", "names", "files", "command", "convex")}
 #: ... and these, only from these runtime modules: reading a ``.lmo`` compiles it (the command too, for its
 #: inputs); ``python -m lmobj.runtime``
 #: is the ``lmobj`` command
 RUNTIME_EXCEPTIONS = {"lmobj.runtime.load": {"lmobj.compiler.pipeline"}, "lmobj.runtime.cli": {"lmobj.compiler.pipeline"},
                       "lmobj.runtime.__main__": {"lmobj.compiler.cli", "lmobj.compiler.command"}}
 
-#: what a target may import from the compiler: the IR it writes or reads, and what that IR is made of
-TARGETS_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in ("ir", "geometry", "source", "diagnostics", "lm_dialect")}
+#: what a target may import from the compiler: the IR it writes or reads, what that IR is made of, and the
+#: diagnostics it reports (with their codes)
+TARGETS_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in ("ir", "geometry", "source", "diagnostics", "codes", "lm_dialect")}
 
 
 def package_folders(root: Path = ROOT) -> dict[str, Path]:
