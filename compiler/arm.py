@@ -27,6 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import codes
 from .geometry import Pose, concat
 from .diagnostics import Diagnostic, LanguageError, Severity
 from .robot import RobotError
@@ -65,7 +66,8 @@ class Arm:
         try:
             self.model = _pin_model(desc.urdf)
         except RobotError as e:
-            raise LanguageError(Diagnostic(Severity.ERROR, "E403", str(e), robot.urdf_span or robot.span)) from None
+            raise LanguageError(Diagnostic(Severity.ERROR, codes.UNUSABLE_ROBOT, str(e),
+                                           robot.urdf_span or robot.span)) from None
         self.data = self.model.createData()
         self.frame = self.model.getFrameId(desc.tool_link)
         self.idx_q = [self.model.joints[self.model.getJointId(j.name)].idx_q for j in desc.arm_joints]

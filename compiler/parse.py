@@ -30,7 +30,7 @@ from lmobj.grammar import (INSTRUCTION_KEYWORDS, build_parser, describe_terminal
                            keyword_spelling)
 from lmobj.grammar.syntax_errors import EXAMPLES, Explanation
 
-from . import ast
+from . import ast, codes
 from .diagnostics import Diagnostics, Label
 from .names import did_you_mean, fold_accents
 from .source import SourceFile, Span
@@ -142,7 +142,8 @@ def _scan_forms(source: SourceFile, folded: str, diags: Diagnostics) -> list[tup
         chunk = text[a:b]
         for m in re.finditer(r"\S+", chunk):
             s = a + m.start()
-            diags.error("E016", f"`{source.text[s:a + m.end()]}` outside any form", Span(source, s, a + m.end()),
+            diags.error(codes.TEXT_OUTSIDE_FORM,
+                        f"`{source.text[s:a + m.end()]}` outside any form", Span(source, s, a + m.end()),
                         help="every instruction and declaration is a parenthesised form: `(KEYWORD …)`")
             return
 
@@ -153,7 +154,7 @@ def _scan_forms(source: SourceFile, folded: str, diags: Diagnostics) -> list[tup
         labels = []
         if outer != inner:
             labels.append(Label(Span(source, outer, outer + 1), "the form that is still open starts here"))
-        diags.error("E003", "unclosed `(`", Span(source, inner, inner + 1), labels=labels,
+        diags.error(codes.UNCLOSED_PAREN, "unclosed `(`", Span(source, inner, inner + 1), labels=labels,
                     notes=[f"{len(stack)} `)` missing before {_where(source, at)}"],
                     help="add the missing `)`; a new form starting at the beginning of a line is taken as "
                          "the end of the previous one")
@@ -194,7 +195,7 @@ def _scan_forms(source: SourceFile, folded: str, diags: Diagnostics) -> list[tup
         # c == ")"
         if not stack:
             stray(top_text_start, i)
-            diags.error("E004", "unmatched `)`", Span(source, i, i + 1),
+            diags.error(codes.UNMATCHED_CLOSING_PAREN, "unmatched `)`", Span(source, i, i + 1),
                         help="remove it, or add the `(` it was meant to close")
             pos = top_text_start = i + 1
             continue
@@ -238,7 +239,7 @@ def _explain(e: UnexpectedInput, source: SourceFile, text: str, base: int, start
         # Forms reach the parser balanced (the scanner reports E003), so this is a form cut short
         # inside, e.g. by a stray keyword: name the end of the form.
         end = base + len(text)
-        diags.error("E002", "unexpected end of form", Span(source, end - 1, end))
+        diags.error(codes.UNEXPECTED_TOKEN, "unexpected end of form", Span(source, end - 1, end))
         return
     assert isinstance(e, UnexpectedToken)
     tok = e.token
@@ -255,7 +256,7 @@ def _explain(e: UnexpectedInput, source: SourceFile, text: str, base: int, start
         wspan = Span(source, wstart, wstart + len(word))
         hint = did_you_mean(source.text[wspan.start:wspan.end],
                             [keyword_spelling(k) for k in INSTRUCTION_KEYWORDS])
-        diags.error("E006", f"unknown instruction `{source.text[wspan.start:wspan.end]}`", wspan,
+        diags.error(codes.UNKNOWN_INSTRUCTION, f"unknown instruction `{source.text[wspan.start:wspan.end]}`", wspan,
                     help=hint or "an instruction starts with a keyword such as REALISER-S, or is an "
                                  "assignment `(name = expression)`")
         return
@@ -263,19 +264,19 @@ def _explain(e: UnexpectedInput, source: SourceFile, text: str, base: int, start
     # A relation without SUR: (a b), or SUR misspelled: (a SRU b).
     if "SUR" in expected and prev and _is_name(prev[-1]) and len(prev) >= 2 and prev[-2] == "(":
         if tok.type == "NAME" and did_you_mean(found, ["SUR"]) and folded_found != "sur":
-            diags.error("E007", f"expected `SUR`, found `{found}`", span, help="write `(a SUR b)`")
+            diags.error(codes.RELATION_WITHOUT_SUR, f"expected `SUR`, found `{found}`", span, help="write `(a SUR b)`")
         elif tok.type == "NAME":
-            diags.error("E007", f"missing `SUR` between `{prev[-1]}` and `{found}`", span,
+            diags.error(codes.RELATION_WITHOUT_SUR, f"missing `SUR` between `{prev[-1]}` and `{found}`", span,
                         help=f"write `({prev[-1]} SUR {found})`")
         else:
-            diags.error("E007", "a relation needs `SUR` and a second entity", span,
+            diags.error(codes.RELATION_WITHOUT_SUR, "a relation needs `SUR` and a second entity", span,
                         help=f"write `({prev[-1]} SUR other-entity)`")
         return
 
     # `I -1`: a negative number right after an operand, where an operator or `)` was expected.
     if tok.type == "NUMBER" and found.startswith("-") and prev and prev[-1] not in ("(",) and \
             ("MINUS" in expected or "RPAR" in expected):
-        diags.error("E010", f"`{found}` is read as a negative number", span,
+        diags.error(codes.OPERATOR_WITHOUT_SPACES, f"`{found}` is read as a negative number", span,
                     help=f"binary minus needs spaces on both sides: write `- {found[1:]}`")
         return
 
@@ -284,7 +285,7 @@ def _explain(e: UnexpectedInput, source: SourceFile, text: str, base: int, start
     if tok.type == "NAME" and keywords and prev and prev[-1] == "(":
         hint = did_you_mean(found, [keyword_spelling(k) for k in keywords])
         if hint or "NAME" not in expected:
-            diags.error("E015", f"unknown keyword `{found}`", span,
+            diags.error(codes.UNKNOWN_CLAUSE, f"unknown keyword `{found}`", span,
                         notes=[_expected_note(expected)], help=hint)
             return
 
@@ -294,7 +295,8 @@ def _explain(e: UnexpectedInput, source: SourceFile, text: str, base: int, start
                     notes=[f"found {_describe_found(tok, found)}"], help=matched.help)
         return
 
-    diags.error("E002", f"unexpected {_describe_found(tok, found)}", span, notes=[_expected_note(expected)])
+    diags.error(codes.UNEXPECTED_TOKEN,
+                f"unexpected {_describe_found(tok, found)}", span, notes=[_expected_note(expected)])
 
 
 def _distance_back(text: str, pos: int, word: str) -> int:
@@ -365,30 +367,30 @@ def _explain_characters(e: UnexpectedCharacters, source: SourceFile, text: str, 
     if c == '"':
         nl = text.find("\n", pos)
         end = base + (len(text) if nl < 0 else nl)
-        diags.error("E011", "unterminated string", Span(source, at, max(end, at + 1)),
+        diags.error(codes.UNTERMINATED_STRING, "unterminated string", Span(source, at, max(end, at + 1)),
                     help='close it with `"` on the same line')
         return
     if re.match(r"-?\.?\d", word):
         if re.fullmatch(r"-?[\d.]+-[\w.]+", word) or re.fullmatch(r"-?\d[\d.]*[+*/<>=].*", word):
-            diags.error("E010", f"`{word}` is not a number", span,
+            diags.error(codes.OPERATOR_WITHOUT_SPACES, f"`{word}` is not a number", span,
                         help="put spaces around binary operators: `3 - 2`, not `3-2`")
         else:
-            diags.error("E012", f"malformed number `{word}`", span,
+            diags.error(codes.MALFORMED_NUMBER, f"malformed number `{word}`", span,
                         help="numbers are written `12`, `-3.5` or `1e-3`; names cannot start with a digit")
         return
     if c == "-":
-        diags.error("E010", f"`{word}` cannot start with `-`", span,
+        diags.error(codes.OPERATOR_WITHOUT_SPACES, f"`{word}` cannot start with `-`", span,
                     help="binary minus needs spaces on both sides (`I - 1`); names cannot start with `-`")
         return
     if word.startswith("..."):
-        diags.error("E001", "`...` is not LM-OBJ", span,
+        diags.error(codes.INVALID_TOKEN, "`...` is not LM-OBJ", span,
                     help="the thesis writes `...` for 'and so on': list every item instead")
         return
     if c == ":":
-        diags.error("E001", f"malformed keyword argument `{word}`", span,
+        diags.error(codes.INVALID_TOKEN, f"malformed keyword argument `{word}`", span,
                     help="keyword arguments are `:VECT`, `:AXE` and `:PT`")
         return
-    diags.error("E001", f"unexpected character `{source.text[at:at + 1]}`", Span(source, at, at + 1))
+    diags.error(codes.INVALID_TOKEN, f"unexpected character `{source.text[at:at + 1]}`", Span(source, at, at + 1))
 
 
 # == building the AST ==============================================================================
@@ -443,7 +445,7 @@ class _Builder(Transformer):
         value = float(tok)
         span = self._tspan(tok)
         if not in_range(value):
-            self.diags.error("E012", f"number `{tok}` is out of range", span,
+            self.diags.error(codes.MALFORMED_NUMBER, f"number `{tok}` is out of range", span,
                              notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
             value = 0.0
         return ast.Number(value, str(tok), span=span)
@@ -483,7 +485,8 @@ class _Builder(Transformer):
                 and fold_accents(args[0].value.text).lower() == "sur":
             rest = [a.value.text for a in args[1:2] if a.kind == "object"]
             right = rest[0] if rest else "…"
-            self.diags.error("E007", "a relation must be in parentheses", situation.span.to(args[0].span),
+            self.diags.error(codes.RELATION_WITHOUT_SUR,
+                             "a relation must be in parentheses", situation.span.to(args[0].span),
                              help=f"write `({situation.name.text} SUR {right})`")
             return situation, got, span
         for a in args:
@@ -495,9 +498,10 @@ class _Builder(Transformer):
                     help_ = "only SAISIR names the object it grasps"
                     if keyword != "SAISIR" and isinstance(situation, ast.SituationRef):
                         help_ += "; to combine relations write them as a list `((a SUR b) (c SUR d))`"
-                self.diags.error("E008", f"{keyword} does not take {what}", a.span, help=help_)
+                self.diags.error(codes.CLAUSE_NOT_ALLOWED, f"{keyword} does not take {what}", a.span, help=help_)
             elif a.kind in got:
-                self.diags.error("E009", f"{'the object name' if a.kind == 'object' else a.kind} given twice "
+                self.diags.error(codes.CLAUSE_TWICE,
+                                 f"{'the object name' if a.kind == 'object' else a.kind} given twice "
                                  f"in {keyword}", a.span,
                                  labels=[Label(got[a.kind].span, "first given here")])
             else:
@@ -632,15 +636,15 @@ class _Builder(Transformer):
         for key, value, kspan in kwargs:
             if key not in wanted:
                 hint = did_you_mean(key, wanted)
-                self.diags.error("E013", f"{where} takes no keyword argument `{key}`", kspan,
+                self.diags.error(codes.BAD_KEYWORD_ARGUMENT, f"{where} takes no keyword argument `{key}`", kspan,
                                  help=hint or "expected " + " and ".join(f"`{w}`" for w in wanted))
             elif key in out:
-                self.diags.error("E013", f"keyword argument `{key}` given twice", kspan)
+                self.diags.error(codes.BAD_KEYWORD_ARGUMENT, f"keyword argument `{key}` given twice", kspan)
             else:
                 out[key] = value
         for w in wanted:
             if w not in out:
-                self.diags.error("E013", f"{where} needs `{w}`", span,
+                self.diags.error(codes.BAD_KEYWORD_ARGUMENT, f"{where} needs `{w}`", span,
                                  help=f"write `({where} " + " ".join(f"{x} …" for x in wanted) + ")`")
                 out[w] = ast.Number(0.0, "0", span=span)
         return out
@@ -832,11 +836,11 @@ class _Builder(Transformer):
         for kind, value, ispan in c[5:-1]:
             if kind == "POLYGONE":
                 if polygon is not None:
-                    self.diags.error("E009", "POLYGONE given twice in FACE", ispan)
+                    self.diags.error(codes.CLAUSE_TWICE, "POLYGONE given twice in FACE", ispan)
                 polygon = value
             else:
                 if edges is not None:
-                    self.diags.error("E009", "ARETES given twice in FACE", ispan)
+                    self.diags.error(codes.CLAUSE_TWICE, "ARETES given twice in FACE", ispan)
                 edges = value
         return ast.WFace(self._name(c[2]), c[3], c[4], polygon, edges, span=span)
 

@@ -27,7 +27,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import ast
+from . import ast, codes
 from .check import TypedProgram, check
 from .diagnostics import Diagnostic, Diagnostics, LanguageError, Severity, internal_error
 from .files import is_stdio, named_file_problem
@@ -64,7 +64,7 @@ def display_name(path: Path | str | None) -> str:
 
 
 def read_source(path: Path, diags: Diagnostics, span: Span | None = None, *, what: str = "file",
-                code: str = "E606") -> SourceFile | None:
+                code: str = codes.INPUT_UNREADABLE) -> SourceFile | None:
     """The text of ``path`` (``-``: standard input), or None with a diagnostic."""
     try:
         if is_stdio(path):
@@ -107,7 +107,8 @@ def find_world(program: ast.Program, program_path: Path, override: Path | None,
         problem = named_file_problem(path, program_roots(program_path, allow))
         if problem is not None and problem != "not found":
             shown = init.path.value.replace("\0", "\\0")
-            diags.error("E607" if "outside" in problem else "E605", f"world file `{shown}`: {problem}",
+            diags.error(codes.FILE_OUTSIDE_ALLOWED_FOLDERS if "outside" in problem else codes.WORLD_FILE_UNREADABLE,
+                        f"world file `{shown}`: {problem}",
                         init.path.span)
         return path, init.path.span
     if is_stdio(program_path):  # no name to match, and the current folder is nobody's choice
@@ -128,7 +129,7 @@ def _worlds_beside(program_path: Path) -> list[Path]:
 def _no_world(program_path: Path, check_diags: list[Diagnostic]) -> Diagnostic | None:
     """With no world file found: one E605 in place of the check's diagnostics, when they hold unknown
     names (None when they do not: the program needs nothing but the default robot)."""
-    unknown = [d for d in check_diags if d.code == "E101" and d.span is not None]
+    unknown = [d for d in check_diags if d.code == codes.UNKNOWN_NAME and d.span is not None]
     if not unknown:
         return None
     names = list(dict.fromkeys(d.span.text for d in unknown))
@@ -143,7 +144,8 @@ def _no_world(program_path: Path, check_diags: list[Diagnostic]) -> Diagnostic |
                   + ", ".join(f"`{w.name}`" for w in worlds) + ")") if worlds else f"a `.lmw` file in {folder}"
         looked = (f"looked for an `(INIT-GEO \"…\")` in the program, `{program_path.with_suffix('.lmw')}` "
                   f"and {beside}")
-    return Diagnostic(Severity.ERROR, "E605", "no world file found, so the names of this program are unknown",
+    return Diagnostic(Severity.ERROR, codes.WORLD_FILE_UNREADABLE,
+                      "no world file found, so the names of this program are unknown",
                       unknown[0].span, notes=(looked, f"unknown without a world: {shown}"),
                       help="give the world file with `--world W.lmw`, or name it in the program with "
                            "`(INIT-GEO \"W.lmw\")` as its first instruction")
@@ -154,7 +156,7 @@ def load_world(path: Path | None, diags: Diagnostics, span: Span | None = None,
     """``roots``: further folders the world's URDF and meshes may be in (the program's, --allow-path)."""
     if path is None:
         return build_world(None, diags, base_dir=Path.cwd(), roots=roots)
-    source = read_source(path, diags, span, what="world file", code="E605")
+    source = read_source(path, diags, span, what="world file", code=codes.WORLD_FILE_UNREADABLE)
     if source is None:
         return None
     wf = parse_world(source, diags)
@@ -169,7 +171,7 @@ def check_world(path: Path, *, source: SourceFile | None = None, allow: tuple[Pa
     diags = Diagnostics()
     try:
         if source is None:
-            source = read_source(path, diags, what="world file", code="E605")
+            source = read_source(path, diags, what="world file", code=codes.WORLD_FILE_UNREADABLE)
         if source is not None:
             wf = parse_world(source, diags)
             if wf is not None:
@@ -217,7 +219,8 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
                 diags.items.append(single)
                 result.typed = None
     except RecursionError:
-        diags.error("E017", f"the input is nested too deeply ({stage})", Span(source, 0, min(1, len(source.text))),
+        diags.error(codes.NESTED_TOO_DEEPLY,
+                    f"the input is nested too deeply ({stage})", Span(source, 0, min(1, len(source.text))),
                     help="split deeply nested expressions and loops")
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, stage)
@@ -265,7 +268,7 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
         diags.items.append(e.diagnostic)
     except RecursionError:
         text = result.program.source
-        diags.error("E017", f"the input is nested too deeply ({stage})",
+        diags.error(codes.NESTED_TOO_DEEPLY, f"the input is nested too deeply ({stage})",
                     Span(text, 0, min(1, len(text.text))) if text is not None else None,
                     help="split deeply nested expressions and loops")
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic

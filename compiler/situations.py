@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ir
+from . import codes, ir
 from .geometry import Pose
 from .solve import Geo, Rel
 
@@ -88,12 +88,14 @@ def relations_of(situation, world, mover: frozenset, poses: dict, diags) -> list
         moving = [k in mover for k in keys]
         if moving[0] == moving[1]:
             what = "both move" if moving[0] else "neither moves"
-            diags.error("E201" if moving[0] else "E202", f"in `{r.span.text}`, {what} with the mover", r.span,
+            diags.error(codes.BOTH_SIDES_MOVE if moving[0] else codes.NEITHER_SIDE_MOVES,
+                        f"in `{r.span.text}`, {what} with the mover", r.span,
                         help="one side of a relation belongs to the mover, the other to the rest of the world")
             ok = False
             continue
         if (ents[0].kind.value == "REPERE") != (ents[1].kind.value == "REPERE"):
-            diags.error("E204", f"`{r.span.text}` relates a frame to something that is not a frame", r.span)
+            diags.error(codes.FRAME_TO_NON_FRAME,
+                        f"`{r.span.text}` relates a frame to something that is not a frame", r.span)
             ok = False
             continue
         m, f = (0, 1) if moving[0] else (1, 0)

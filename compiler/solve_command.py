@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ast
+from . import ast, codes
 from .diagnostics import Diagnostic, Diagnostics, Label, internal_error
 from .parse import parse_situation
 from .pipeline import load_world
@@ -54,7 +54,8 @@ def _solve(world_path: Path, text: str, mover_name: str | None, method: str, dia
     if sit is None:
         return
     if not isinstance(sit, (ast.Relation, ast.RelationList)):
-        diags.error("E207", "`lmobj solve` solves relations: `(a SUR b)` or `((a SUR b) (c SUR d))`", sit.span)
+        diags.error(codes.SITUATION_FORM_NOT_ALLOWED,
+                    "`lmobj solve` solves relations: `(a SUR b)` or `((a SUR b) (c SUR d))`", sit.span)
         return
     relations = [sit] if isinstance(sit, ast.Relation) else list(sit.relations)
     mover = _mover(world, relations, mover_name, source, diags)
@@ -77,7 +78,7 @@ def _mover(world, relations, name: str | None, source: SourceFile, diags: Diagno
         solid = world.resolve(ast.Name(name, span=Span(source, 0, len(source.text))), frozenset({Kind.SOLIDE}),
                               diags, "a solid")
         if solid is not None and solid.is_fixed:
-            diags.error("E304", f"`{name}` is FIXE: it cannot be the mover", None)
+            diags.error(codes.GRASPING_FIXED_SOLID, f"`{name}` is FIXE: it cannot be the mover", None)
             return None
         return solid
     owners = []
@@ -93,7 +94,7 @@ def _mover(world, relations, name: str | None, source: SourceFile, diags: Diagno
     movable = sorted({s.name: s for s in owners if not s.is_fixed}.values(), key=lambda s: s.name)
     if len(movable) == 1:
         return movable[0]
-    diags.error("E303", "which solid moves?" if not movable else
+    diags.error(codes.GRASPED_OBJECT_UNKNOWN, "which solid moves?" if not movable else
                 "the situation names several movable solids: " + ", ".join(f"`{s.name}`" for s in movable),
                 Span(source, 0, len(source.text)), help="give it with --mover SOLID")
     return None
@@ -145,8 +146,10 @@ def _report_failure(sol: Solution, method: str, span: Span, relations, diags: Di
     labels = [Label(spans[r.relation], f"off by {r.distance:.3g} mm and {r.angle:.3g} rad")
               for r in sol.residuals if not r.ok and r.relation in spans]
     if method in ("auto", "global") or sol.method == "global":
-        diags.error("E801", "no motion satisfies every relation of this situation", span, labels=labels,
+        diags.error(codes.INCONSISTENT_SITUATION,
+                    "no motion satisfies every relation of this situation", span, labels=labels,
                     notes=["the residuals are those of the motion that comes nearest"])
     else:
-        diags.error("E802", f"the {sol.method} method finds no solution: {sol.failure}", span, labels=labels,
+        diags.error(codes.SOLVER_NO_SOLUTION,
+                    f"the {sol.method} method finds no solution: {sol.failure}", span, labels=labels,
                     help="`--solver auto` (the default) tries the other methods")

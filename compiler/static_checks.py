@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import ast, ir
+from . import ast, codes, ir
 from .diagnostics import Diagnostics
 from .geometry import Pose, concat
 from .world import Kind, World
@@ -167,7 +167,7 @@ class _Checker:
                 depth = float(depths(piece, Rp, tp, obstacle, margin=TOUCH_MM)[0])
                 if depth > TOUCH_MM:
                     self.diags.error(
-                        "E954", f"the robot starts {depth:.1f} mm inside the fixed solid `{solid}`",
+                        codes.ROBOT_STARTS_INSIDE, f"the robot starts {depth:.1f} mm inside the fixed solid `{solid}`",
                         self.solids[solid].span,
                         notes=[f"{what} overlaps `{solid}`'s component `{comp}` at the start configuration, the "
                                f"tool frame at {_where(st.tool.t)} mm"],
@@ -282,7 +282,7 @@ class _Checker:
                              f"{what} at {_where(target.t)}")
                     what = "a pose"
                 self.diags.error(
-                    "E951", f"the robot cannot reach {what} within its joint limits", n.span,
+                    codes.UNREACHABLE, f"the robot cannot reach {what} within its joint limits", n.span,
                     notes=[f"the tool frame at {_where(e.target.t)} mm{along}: the closest pose the inverse "
                            f"kinematics finds from the previous configuration is {e.distance_mm:.1f} mm and "
                            f"{e.angle_deg:.1f}° away"],
@@ -399,7 +399,7 @@ class _Checker:
         share = 100.0 * i / max(1, len(t) - 1)
         others = [f"it also goes {d:.1f} mm into `{s}`" for s, d in sorted(hits.items()) if s != solid]
         self.diags.error(
-            "E952", f"this transfer goes {depth:.1f} mm into the fixed solid `{solid}`", n.span,
+            codes.TRANSFER_THROUGH_FIXED, f"this transfer goes {depth:.1f} mm into the fixed solid `{solid}`", n.span,
             notes=[f"{what} enters `{solid}`'s component `{comp}` {share:.0f} % of the way along the move, the tool frame "
                    f"at {_where(t[i])} mm ({'the straight line' if _is_straight(n) else 'the joint path'}"
                    f" at nominal poses)"] + others,
@@ -412,7 +412,8 @@ class _Checker:
             bound = max(DISMAX_FACTOR * math.radians(self.inc_deg), math.radians(DISMAX_MIN_DEG))
             if n.dis_max > bound + 1e-12:
                 self.diags.warning(
-                    "W952", f"dis-max {math.degrees(n.dis_max):.1f}° is implausibly large for the world's "
+                    codes.LARGE_DIS_MAX,
+                    f"dis-max {math.degrees(n.dis_max):.1f}° is implausibly large for the world's "
                     f"INCERTITUDE of {self.inc_deg:g}°", n.span,
                     notes=[f"the contact is sought by turning up to {math.degrees(n.dis_max):.1f}° (the bound is "
                            f"{DISMAX_FACTOR:g} × INCERTITUDE, at least {DISMAX_MIN_DEG:g}°)"],
@@ -421,7 +422,8 @@ class _Checker:
             bound = max(DISMAX_FACTOR * self.inc_mm, DISMAX_MIN_MM)
             if n.dis_max > bound + 1e-9:
                 self.diags.warning(
-                    "W952", f"dis-max {n.dis_max:.1f} mm is implausibly large for the world's INCERTITUDE of "
+                    codes.LARGE_DIS_MAX,
+                    f"dis-max {n.dis_max:.1f} mm is implausibly large for the world's INCERTITUDE of "
                     f"{self.inc_mm:g} mm", n.span,
                     notes=[f"the contact is sought over {n.dis_max:.1f} mm, twice the nominal travel to it (the "
                            f"bound is {DISMAX_FACTOR:g} × INCERTITUDE, at least {DISMAX_MIN_MM:g} mm)"],
@@ -491,7 +493,7 @@ class _Checker:
                 note = (f"along {_where(seek, 3)} (world): an error e in the plane's position moves the contact by "
                         f"e / sin {angle:.1f}° = {1.0 / math.sin(math.radians(angle)):.1f} e along the direction")
             self.diags.warning(
-                "W951", f"the contact {rel.span.text} is sought {how}", n.span,
+                codes.CONTACT_NEARLY_PARALLEL, f"the contact {rel.span.text} is sought {how}", n.span,
                 notes=[f"{note} (dis-max {n.dis_max:.1f} mm)"],
                 help=f"seek the contact within {90 - DIRECTION_MIN_DEG:g}° of the plane's normal (SUIVANT along it, "
                      "or no SUIVANT: the tool axis nearest to the normal)")
@@ -513,7 +515,8 @@ class _Checker:
             off = max(0.0, float(np.linalg.norm(p - pf.apply(face.point))) - face.disk_radius)
         if off > self.inc_mm + 1e-9:
             self.diags.error(
-                "E953", f"the contact {rel.span.text} is made {off:.1f} mm off the face `{face.name}`", n.span,
+                codes.CONTACT_OFF_FACE,
+                f"the contact {rel.span.text} is made {off:.1f} mm off the face `{face.name}`", n.span,
                 notes=[f"{what} of `{other.name}` lands at {_where(p)} mm on the plane of `{face.name}`, outside its "
                        f"{'polygon' if face.polygon is not None else 'disk'} by more than the INCERTITUDE of "
                        f"{self.inc_mm:g} mm: the solver takes the face as its unbounded plane"],

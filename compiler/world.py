@@ -27,7 +27,7 @@ from typing import Iterable
 
 import numpy as np
 
-from . import ast
+from . import ast, codes
 from .diagnostics import Diagnostics, Label, LanguageError, Diagnostic, Severity
 from .files import named_file_problem
 from .geometry import Pose, axis_angle_to_matrix, concat, newell_normal
@@ -179,7 +179,7 @@ class Robot:
             path, default_link = resolve_urdf(self.urdf_spec, self.base_dir, self.roots or (self.base_dir,))
             return describe_robot(path, self.tool_link or default_link)
         except RobotError as e:
-            raise LanguageError(Diagnostic(Severity.ERROR, "E403", str(e), self.urdf_span or self.span,
+            raise LanguageError(Diagnostic(Severity.ERROR, codes.UNUSABLE_ROBOT, str(e), self.urdf_span or self.span,
                                            help="check the `(URDF \"…\")` and `(LIEN \"…\")` of the ROBOT")) from None
 
 
@@ -222,7 +222,7 @@ class Namespace:
         """The entity ``name`` denotes among ``kinds``; reports E101/E102/E104/E105 and returns None."""
         parts = name.parts
         if any(p == "" for p in parts):
-            diags.error("E105", f"malformed name `{name.text}`", name.span,
+            diags.error(codes.MALFORMED_QUALIFIED_NAME, f"malformed name `{name.text}`", name.span,
                         help="a qualified name is `solid.name` or `solid.component.name`")
             return None
         found = self.lookup(parts, within)
@@ -231,16 +231,17 @@ class Namespace:
             return ok[0]
         if len(ok) > 1:
             shown = sorted(ok, key=lambda e: e.qualified)
-            diags.error("E102", f"`{name.text}` is ambiguous: {len(ok)} entities have this name", name.span,
+            diags.error(codes.AMBIGUOUS_NAME,
+                        f"`{name.text}` is ambiguous: {len(ok)} entities have this name", name.span,
                         labels=[Label(e.span, f"`{e.qualified}` is declared here") for e in shown[:4] if e.span],
                         help="qualify it: " + " or ".join(f"`{e.qualified}`" for e in shown[:4]))
             return None
         if found:
             e = found[0]
-            diags.error("E104", f"`{name.text}` is {e.kind.article}; expected {what}", name.span,
+            diags.error(codes.WRONG_KIND, f"`{name.text}` is {e.kind.article}; expected {what}", name.span,
                         labels=[Label(e.span, "declared here")] if e.span else ())
             return None
-        diags.error("E101", f"unknown name `{name.text}`", name.span,
+        diags.error(codes.UNKNOWN_NAME, f"unknown name `{name.text}`", name.span,
                     help=did_you_mean(name.text, self.names_of(kinds, within)))
         return None
 
@@ -296,7 +297,7 @@ class _WorldBuilder:
         if key in scope:
             first = scope[key]
             where = "in the world" if not e.path[:-1] else f"in `{e.solid.name if e.solid else ''}`"
-            self.diags.error("E103", f"`{e.name}` is declared twice {where}", e.span,
+            self.diags.error(codes.DECLARED_TWICE, f"`{e.name}` is declared twice {where}", e.span,
                              labels=[Label(first.span, "first declared here")] if first.span else ())
             return False
         scope[key] = e
@@ -311,28 +312,28 @@ class _WorldBuilder:
     def num(self, e: ast.Expr) -> float:
         v = self._const(e)
         if isinstance(v, np.ndarray):
-            raise self._error("E502", "expected a number, found a vector", e.span)
+            raise self._error(codes.TYPE_MISMATCH, "expected a number, found a vector", e.span)
         return v
 
     def vec(self, e: ast.Expr) -> np.ndarray:
         v = self._const(e)
         if not isinstance(v, np.ndarray):
-            raise self._error("E502", "expected a vector `(x y z)`, found a number", e.span)
+            raise self._error(codes.TYPE_MISMATCH, "expected a vector `(x y z)`, found a number", e.span)
         return v
 
     def unit(self, e: ast.Expr, what: str) -> np.ndarray:
         v = self.vec(e)
         n = float(np.linalg.norm(v))
         if n <= MIN_DIRECTION:
-            raise self._error("E601", f"{what} is the zero vector", e.span)
+            raise self._error(codes.INVALID_GEOMETRY, f"{what} is the zero vector", e.span)
         if abs(n - 1.0) > 1e-6 and what in ("the normal", "the quaternion"):
-            self.diags.warning("W001", f"{what} has length {n:g}; it is normalised", e.span)
+            self.diags.warning(codes.VECTOR_NORMALISED, f"{what} has length {n:g}; it is normalised", e.span)
         return v / n
 
     def _const(self, e: ast.Expr):
         v = self._fold(e)
         if not in_range(v):
-            raise self._error("E601", range_message(v), e.span,
+            raise self._error(codes.INVALID_GEOMETRY, range_message(v), e.span,
                               notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
         return v
 
@@ -346,19 +347,20 @@ class _WorldBuilder:
             va, vb = isinstance(a, np.ndarray), isinstance(b, np.ndarray)
             if e.op in "+-":
                 if va != vb:
-                    raise self._error("E502", f"`{e.op}` between a number and a vector", e.span)
+                    raise self._error(codes.TYPE_MISMATCH, f"`{e.op}` between a number and a vector", e.span)
                 return a + b if e.op == "+" else a - b
             if e.op == "*":
                 if va and vb:
-                    raise self._error("E502", "`*` between two vectors", e.span)
+                    raise self._error(codes.TYPE_MISMATCH, "`*` between two vectors", e.span)
                 return a * b
             if vb:
-                raise self._error("E502", "division by a vector", e.span)
+                raise self._error(codes.TYPE_MISMATCH, "division by a vector", e.span)
             if b == 0:
-                raise self._error("E601", "division by zero", e.span)
+                raise self._error(codes.INVALID_GEOMETRY, "division by zero", e.span)
             return a / b
         what = {ast.Var: "a name", ast.Sensor: "a sensor reading"}.get(type(e), "this expression")
-        raise self._error("E506", f"{what} cannot be used in a world file: values must be constants", e.span,
+        raise self._error(codes.WORLD_VALUE_NOT_CONSTANT,
+                          f"{what} cannot be used in a world file: values must be constants", e.span,
                           help="world files hold numbers, vectors `(x y z)` and arithmetic on them")
 
     def transform(self, t: ast.Transform) -> Pose:
@@ -379,9 +381,9 @@ class _WorldBuilder:
         v = np.array([self.num(c) for c in q])
         n = float(np.linalg.norm(v))
         if n <= MIN_DIRECTION:
-            raise self._error("E601", "the quaternion is zero", span)
+            raise self._error(codes.INVALID_GEOMETRY, "the quaternion is zero", span)
         if abs(n - 1.0) > 1e-6:
-            self.diags.warning("W001", f"the quaternion has length {n:g}; it is normalised", span)
+            self.diags.warning(codes.VECTOR_NORMALISED, f"the quaternion has length {n:g}; it is normalised", span)
         return v / n
 
     def pose(self, p: ast.Pose) -> Pose:
@@ -406,7 +408,7 @@ class _WorldBuilder:
         for form in forms:
             if isinstance(form, ast.WRobot):
                 if robot_form is not None:
-                    self.diags.error("E604", "a world has one ROBOT", form.span,
+                    self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION, "a world has one ROBOT", form.span,
                                      labels=[Label(robot_form.span, "first ROBOT here")])
                     continue
                 robot_form = form
@@ -417,37 +419,41 @@ class _WorldBuilder:
                     self._solid(form)
                 elif isinstance(form, ast.WIncertitude):
                     if seen_unc is not None:
-                        self.diags.error("E604", "INCERTITUDE given twice", form.span,
+                        self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION, "INCERTITUDE given twice", form.span,
                                          labels=[Label(seen_unc.span, "first given here")])
                         continue
                     seen_unc = form
                     pos, ang = self.num(form.position), self.num(form.angle)
                     if not (pos > 0 and 0 < ang <= MAX_UNCERTAINTY_DEG):
-                        raise self._error("E601", "uncertainties are a distance above 0 mm and an angle above 0 "
+                        raise self._error(codes.INVALID_GEOMETRY,
+                                          "uncertainties are a distance above 0 mm and an angle above 0 "
                                           f"and at most {MAX_UNCERTAINTY_DEG:g} degrees", form.span,
                                           help="contact searches go 2 × INCERTITUDE past the modelled contact: "
                                                "they need a distance to search")
                     uncertainty = (pos, ang)
                 elif isinstance(form, ast.WLoopBound):
                     if seen_bound is not None:
-                        self.diags.error("E604", "TANTQUE-MAX given twice", form.span,
+                        self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION, "TANTQUE-MAX given twice", form.span,
                                          labels=[Label(seen_bound.span, "first given here")])
                         continue
                     seen_bound = form
                     n = self.num(form.value)
                     if not (n >= 1 and float(n).is_integer() and n <= MAX_MAX_ITERATIONS):
-                        raise self._error("E601", f"TANTQUE-MAX is a whole number of iterations from 1 to "
+                        raise self._error(codes.INVALID_GEOMETRY,
+                                          f"TANTQUE-MAX is a whole number of iterations from 1 to "
                                           f"{MAX_MAX_ITERATIONS}, not {n:g}", form.span)
                     max_iterations = int(n)
                 elif isinstance(form, ast.WCollision):
                     if seen_collision is not None:
-                        self.diags.error("E604", "SEUIL-COLLISION given twice", form.span,
+                        self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                         "SEUIL-COLLISION given twice", form.span,
                                          labels=[Label(seen_collision.span, "first given here")])
                         continue
                     seen_collision = form
                     n = self.num(form.value)
                     if not 0 < n <= 250:
-                        raise self._error("E601", f"SEUIL-COLLISION is a force in newtons above 0 and at most the "
+                        raise self._error(codes.INVALID_GEOMETRY,
+                                          f"SEUIL-COLLISION is a force in newtons above 0 and at most the "
                                           f"wrist's 250 N limit, not {n:g}", form.span)
                     collision = float(n)
                 elif isinstance(form, ast.WConfig):
@@ -457,7 +463,7 @@ class _WorldBuilder:
             except LanguageError as e:
                 self.diags.items.append(e.diagnostic)
             except RecursionError:
-                self.diags.error("E017", "declaration nested too deeply", form.span,
+                self.diags.error(codes.NESTED_TOO_DEEPLY, "declaration nested too deeply", form.span,
                                  help="world values are numbers and vectors; simplify the expression")
         for _, resolve_later in sorted(self.pending, key=lambda p: p[0]):
             try:
@@ -485,7 +491,8 @@ class _WorldBuilder:
             try:
                 if not isinstance(item, ast.DECLARATIONS):
                     if type(item) in seen:
-                        self.diags.error("E604", f"{_ROBOT_ITEMS[type(item)]} given twice in ROBOT", item.span,
+                        self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                         f"{_ROBOT_ITEMS[type(item)]} given twice in ROBOT", item.span,
                                          labels=[Label(seen[type(item)].span, "first given here")])
                         continue
                     seen[type(item)] = item
@@ -522,7 +529,7 @@ class _WorldBuilder:
         for item in form.items:
             if isinstance(item, ast.WPose):
                 if pose is not None:
-                    self.diags.error("E604", "POSE given twice in SOLIDE", item.span)
+                    self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION, "POSE given twice in SOLIDE", item.span)
                     continue
                 try:
                     pose = self.pose(item.pose)
@@ -532,17 +539,20 @@ class _WorldBuilder:
             elif isinstance(item, (ast.WFixe, ast.WMobile)):
                 flag = isinstance(item, ast.WFixe)
                 if fixed is not None:
-                    self.diags.error("E604", "FIXE or MOBILE given twice in SOLIDE", item.span)
+                    self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                     "FIXE or MOBILE given twice in SOLIDE", item.span)
                 fixed = flag
             elif isinstance(item, ast.WMesh):
                 mesh = (self.base_dir / item.path.value)
                 problem = named_file_problem(mesh, self.roots)
                 shown = item.path.value.replace("\0", "\\0")
                 if problem is not None and "outside" in problem:
-                    self.diags.error("E607", f"mesh file `{shown}`: {problem}", item.path.span)
+                    self.diags.error(codes.FILE_OUTSIDE_ALLOWED_FOLDERS,
+                                     f"mesh file `{shown}`: {problem}", item.path.span)
                     mesh = None
                 elif problem is not None:  # the run shows the solid's own shapes instead
-                    self.diags.warning("W005", f"mesh file `{shown}` not found" if problem == "not found" else
+                    self.diags.warning(codes.MESH_NOT_FOUND,
+                                       f"mesh file `{shown}` not found" if problem == "not found" else
                                        f"mesh file `{shown}`: {problem}", item.path.span,
                                        notes=["the mesh is only used for display"])
                     mesh = None
@@ -567,7 +577,8 @@ class _WorldBuilder:
         items: dict[type, ast.Node] = {}
         for item in form.items:
             if type(item) in items:
-                self.diags.error("E604", f"{_COMPONENT_ITEMS[type(item)]} given twice in {form.kind}", item.span,
+                self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                 f"{_COMPONENT_ITEMS[type(item)]} given twice in {form.kind}", item.span,
                                  labels=[Label(items[type(item)].span, "first given here")])
                 continue
             items[type(item)] = item
@@ -575,11 +586,13 @@ class _WorldBuilder:
                   "POLYEDRE": (ast.WVertices, ast.WFaces)}[form.kind]
         for t, item in items.items():
             if t is not ast.WPose and t not in wanted:
-                self.diags.error("E604", f"{form.kind} takes no {_COMPONENT_ITEMS[t]}", item.span,
+                self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                 f"{form.kind} takes no {_COMPONENT_ITEMS[t]}", item.span,
                                  help=f"{form.kind} takes " + ", ".join(_COMPONENT_ITEMS[w] for w in wanted) + " and POSE")
         for w in wanted:
             if w not in items:
-                raise self._error("E604", f"{form.kind} `{form.name.text}` needs {_COMPONENT_ITEMS[w]}", form.span)
+                raise self._error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                  f"{form.kind} `{form.name.text}` needs {_COMPONENT_ITEMS[w]}", form.span)
         c2s = self.pose(items[ast.WPose].pose) if ast.WPose in items else Pose.identity()
         cname = form.name.text
         path = (solid.path[0], name_key(cname))
@@ -587,10 +600,11 @@ class _WorldBuilder:
         if form.kind == "BOITE":
             dims = items[ast.WDimensions]
             if len(dims.values) != 3:
-                raise self._error("E014", f"DIMENSIONS needs 3 values (dx dy dz), found {len(dims.values)}", dims.span)
+                raise self._error(codes.WRONG_COMPONENT_COUNT,
+                                  f"DIMENSIONS needs 3 values (dx dy dz), found {len(dims.values)}", dims.span)
             size = tuple(self.num(v) for v in dims.values)
             if min(size) < MIN_LENGTH:
-                raise self._error("E601", "box dimensions must be positive", dims.span,
+                raise self._error(codes.INVALID_GEOMETRY, "box dimensions must be positive", dims.span,
                                   notes=(f"the smallest dimension is {MIN_LENGTH:g} mm",))
             comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                              shape="BOITE", pose=c2s, size=size)
@@ -600,7 +614,7 @@ class _WorldBuilder:
         if form.kind == "CYLINDRE":
             r, h = self.num(items[ast.WRadius].value), self.num(items[ast.WHeight].value)
             if r < MIN_LENGTH or h < MIN_LENGTH:
-                raise self._error("E601", "cylinder radius and height must be positive", form.span,
+                raise self._error(codes.INVALID_GEOMETRY, "cylinder radius and height must be positive", form.span,
                                   notes=(f"the smallest radius or height is {MIN_LENGTH:g} mm",))
             comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                              shape="CYLINDRE", pose=c2s, size=(r, h))
@@ -622,39 +636,45 @@ class _WorldBuilder:
             idx = []
             for num in face:
                 if num.value != int(num.value) or not 0 <= num.value < nverts:
-                    raise self._error("E603", f"vertex index `{num.text}` is not one of 0 … {nverts - 1}", num.span)
+                    raise self._error(codes.MALFORMED_POLYHEDRON,
+                                      f"vertex index `{num.text}` is not one of 0 … {nverts - 1}", num.span)
                 idx.append(int(num.value))
             span = face[0].span.to(face[-1].span)
             if len(idx) < 3:
-                raise self._error("E603", f"a face needs at least 3 vertices, found {len(idx)}", span)
+                raise self._error(codes.MALFORMED_POLYHEDRON,
+                                  f"a face needs at least 3 vertices, found {len(idx)}", span)
             if len(set(idx)) != len(idx):
-                raise self._error("E603", "a face lists a vertex twice", span)
+                raise self._error(codes.MALFORMED_POLYHEDRON, "a face lists a vertex twice", span)
             faces.append(tuple(idx))
         return tuple(faces)
 
     def _check_polyhedron(self, verts: np.ndarray, faces, form: ast.WComponent) -> None:
         if len(verts) < 4 or len(faces) < 4:
-            raise self._error("E603", "a polyhedron needs at least 4 vertices and 4 faces", form.span)
+            raise self._error(codes.MALFORMED_POLYHEDRON,
+                              "a polyhedron needs at least 4 vertices and 4 faces", form.span)
         scale = max(1.0, float(np.ptp(verts, axis=0).max()))
         directed: dict[tuple[int, int], int] = {}
         for j, face in enumerate(faces):
             pts = verts[list(face)]
             n = newell_normal(pts)
             if np.linalg.norm(n) < 1e-9 * scale * scale:
-                raise self._error("E603", f"face {j} is degenerate (zero area)", form.span)
+                raise self._error(codes.MALFORMED_POLYHEDRON, f"face {j} is degenerate (zero area)", form.span)
             n = n / np.linalg.norm(n)
             off = np.abs((pts - pts.mean(axis=0)) @ n).max()
             if off > TOL_MM * scale:
-                raise self._error("E603", f"face {j} is not planar (a vertex is {off:.3g} mm off its plane)", form.span)
+                raise self._error(codes.MALFORMED_POLYHEDRON,
+                                  f"face {j} is not planar (a vertex is {off:.3g} mm off its plane)", form.span)
             for a, b in zip(face, face[1:] + face[:1]):
                 if (a, b) in directed:
-                    raise self._error("E603", f"faces {directed[(a, b)]} and {j} run along edge {a}–{b} in the "
+                    raise self._error(codes.MALFORMED_POLYHEDRON,
+                                      f"faces {directed[(a, b)]} and {j} run along edge {a}–{b} in the "
                                       "same direction", form.span,
                                       help="list every face's vertices counter-clockwise seen from outside")
                 directed[(a, b)] = j
         for (a, b) in directed:
             if (b, a) not in directed:
-                raise self._error("E603", f"the polyhedron is not closed: edge {a}–{b} belongs to one face only",
+                raise self._error(codes.MALFORMED_POLYHEDRON,
+                                  f"the polyhedron is not closed: edge {a}–{b} belongs to one face only",
                                   form.span)
         volume = 0.0
         for face in faces:
@@ -662,14 +682,15 @@ class _WorldBuilder:
             for k in range(1, len(face) - 1):
                 volume += float(np.dot(p0, np.cross(verts[face[k]], verts[face[k + 1]])))
         if volume <= 0:
-            raise self._error("E603", "the polyhedron's faces are wound inward", form.span,
+            raise self._error(codes.MALFORMED_POLYHEDRON, "the polyhedron's faces are wound inward", form.span,
                               help="list every face's vertices counter-clockwise seen from outside")
         for j, face in enumerate(faces):
             pts = verts[list(face)]
             n = newell_normal(pts)
             n = n / np.linalg.norm(n)
             if ((verts - pts[0]) @ n).max() > TOL_MM * scale:
-                self.diags.warning("W003", f"POLYEDRE `{form.name.text}` is not convex (at face {j})", form.span,
+                self.diags.warning(codes.NOT_CONVEX,
+                                   f"POLYEDRE `{form.name.text}` is not convex (at face {j})", form.span,
                                    notes=["collision geometry uses its convex hull; split it into convex pieces"])
                 break
 
@@ -759,7 +780,8 @@ class _WorldBuilder:
         if isinstance(d, ast.WFace):
             point, normal = self.vec(d.point), self.unit(d.normal, "the normal")
             if d.polygon is not None and d.edges is not None:
-                raise self._error("E604", "give either POLYGONE or ARETES, not both", d.span)
+                raise self._error(codes.MISSING_OR_REPEATED_DECLARATION,
+                                  "give either POLYGONE or ARETES, not both", d.span)
             polygon = None
             if d.polygon is not None:
                 polygon = self._face_polygon([self.vec(p) for p in d.polygon], point, normal,
@@ -786,7 +808,7 @@ class _WorldBuilder:
         elif isinstance(d, ast.WVector):
             v = self.vec(d.value)
             if np.linalg.norm(v) <= MIN_DIRECTION:
-                raise self._error("E601", f"vector `{name}` is zero", d.value.span)
+                raise self._error(codes.INVALID_GEOMETRY, f"vector `{name}` is zero", d.value.span)
             self._declare(Vector(**dict(common, kind=Kind.VECTEUR), value=v))
         elif isinstance(d, ast.WAlias):
             self.pending.append((_ALIASES, lambda: self._alias(d, solid, common)))
@@ -798,16 +820,18 @@ class _WorldBuilder:
         poly = np.array(pts)
         span = spans[0].to(spans[-1])
         if len(poly) < 3:
-            raise self._error("E601", f"a face polygon needs at least 3 points, found {len(poly)}", span)
+            raise self._error(codes.INVALID_GEOMETRY,
+                              f"a face polygon needs at least 3 points, found {len(poly)}", span)
         scale = max(1.0, float(np.ptp(poly, axis=0).max()))
         off = np.abs((poly - point) @ normal)
         if off.max() > TOL_MM * scale:
             k = int(off.argmax())
-            raise self._error("E602", f"polygon point {k + 1} is {off[k]:.3g} mm off the face's plane", spans[k],
+            raise self._error(codes.FACE_OFF_PLANE,
+                              f"polygon point {k + 1} is {off[k]:.3g} mm off the face's plane", spans[k],
                               help="the polygon must lie in the plane through the face's point, normal to its normal")
         n = newell_normal(poly)
         if np.linalg.norm(n) < 1e-9 * scale * scale:
-            raise self._error("E601", "the face polygon has zero area", span)
+            raise self._error(codes.INVALID_GEOMETRY, "the face polygon has zero area", span)
         return poly if float(n @ normal) > 0 else poly[::-1].copy()
 
     def _local(self, solid: Solid | None, name: ast.Name, kinds: frozenset[Kind], what: str) -> Entity:
@@ -831,7 +855,7 @@ class _WorldBuilder:
         a, b = ends
         length = float(np.linalg.norm(b - a))
         if length < 1e-9:
-            raise self._error("E601", f"edge `{f.name}` has both ends at the same point", d.span)
+            raise self._error(codes.INVALID_GEOMETRY, f"edge `{f.name}` has both ends at the same point", d.span)
         object.__setattr__(f, "point", a)
         object.__setattr__(f, "vector", (b - a) / length)
         object.__setattr__(f, "segment", np.array([a, b]))
@@ -839,7 +863,7 @@ class _WorldBuilder:
     def _face_from_edges(self, f: Feature, d: ast.WFace) -> None:
         edges = [self._local(f.solid, n, frozenset({Kind.ARETE}), "an edge") for n in d.edges]
         if len(edges) < 3:
-            raise self._error("E601", "a face needs at least 3 bounding edges", d.span)
+            raise self._error(codes.INVALID_GEOMETRY, "a face needs at least 3 bounding edges", d.span)
         # Chain the edges into a loop.
         segs = [list(e.segment) for e in edges]
         loop = [segs[0][0], segs[0][1]]
@@ -855,9 +879,9 @@ class _WorldBuilder:
                 rest.pop(i)
                 break
             else:
-                raise self._error("E602", "the edges of ARETES do not form a closed loop", d.span)
+                raise self._error(codes.FACE_OFF_PLANE, "the edges of ARETES do not form a closed loop", d.span)
         if np.linalg.norm(loop[-1] - loop[0]) > 1e-6:
-            raise self._error("E602", "the edges of ARETES do not form a closed loop", d.span)
+            raise self._error(codes.FACE_OFF_PLANE, "the edges of ARETES do not form a closed loop", d.span)
         poly = self._face_polygon(loop[:-1], f.point, f.vector, [d.span])
         object.__setattr__(f, "polygon", poly)
 
@@ -872,7 +896,8 @@ class _WorldBuilder:
         else:
             e = Frame(**common, pose=target.pose)
         if target.solid is not solid:
-            raise self._error("E604", f"ALIAS `{d.name.text}` names `{d.target.text}` of another solid", d.span)
+            raise self._error(codes.MISSING_OR_REPEATED_DECLARATION,
+                              f"ALIAS `{d.name.text}` names `{d.target.text}` of another solid", d.span)
         self._declare(e)
 
     # -- configurations ----------------------------------------------------------------------------
@@ -907,13 +932,13 @@ def check_joint_values(values: tuple[float, ...], spans: tuple[Span, ...], span:
                        desc: RobotDescription, diags: Diagnostics) -> None:
     """E401 / E402 for joint coordinates against the robot's arm joints."""
     if len(values) != desc.dof:
-        diags.error("E401", f"{len(values)} joint coordinates for a robot with {desc.dof} joints", span,
+        diags.error(codes.JOINT_COUNT, f"{len(values)} joint coordinates for a robot with {desc.dof} joints", span,
                     notes=[f"the joints are {', '.join(j.name for j in desc.arm_joints)}"])
         return
     for v, s, j in zip(values, spans, desc.arm_joints):
         if not (j.lower - 1e-9 <= v <= j.upper + 1e-9):
             unit = "mm" if j.type == "prismatic" else "°"
-            diags.error("E402", f"{v:g}{unit} is outside the limits of {j.name} "
+            diags.error(codes.JOINT_OUT_OF_LIMITS, f"{v:g}{unit} is outside the limits of {j.name} "
                         f"[{j.lower:.6g}{unit}, {j.upper:.6g}{unit}]", s)
 
 

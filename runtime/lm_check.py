@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from lmobj.compiler import codes
 from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.diagnostics import Diagnostics
 from lmobj.compiler.names import suggest
@@ -79,25 +80,26 @@ class _Checker:
         for n in decl.names:
             if n.key in self.sym.vars:
                 what = "a predefined name" if self.sym.vars[n.key].predefined else "declared already"
-                self.error("L102", f"`{n.span.text}` is {what}", n.span, help="give it another name")
+                self.error(codes.LM_DECLARED_TWICE, f"`{n.span.text}` is {what}", n.span, help="give it another name")
                 continue
             if t.kind == "OBJET":
                 self.sym.vars[n.key] = Var(n.span.text, D.FRAME, solid=t.solid)
                 self.sym.objects[n.key] = t.solid
                 if self.world is not None and self._solid(t.solid) is None:
                     names = [s.name for s in self.world.solids if not s.is_tool]
-                    self.error("L302", f"the world has no solid `{t.solid}`", t.span,
+                    self.error(codes.LM_UNKNOWN_SOLID, f"the world has no solid `{t.solid}`", t.span,
                                help=_did_you_mean(t.solid, names) or f"solids: {', '.join(names)}")
             elif t.kind == "TABLEAU":
                 if t.high < t.low:
-                    self.error("L201", f"empty array bounds [{t.low}..{t.high}]", t.span)
+                    self.error(codes.LM_TYPE_MISMATCH, f"empty array bounds [{t.low}..{t.high}]", t.span)
                 self.sym.vars[n.key] = Var(n.span.text, "TABLEAU", low=t.low, high=t.high, elem=t.elem)
             else:
                 self.sym.vars[n.key] = Var(n.span.text, t.kind)
         solids = {}
         for key, solid in self.sym.objects.items():
             if solid in solids:
-                self.error("L102", f"solid `{solid}` is the OBJET of both `{solids[solid]}` and `{key}`", decl.span)
+                self.error(codes.LM_DECLARED_TWICE,
+                           f"solid `{solid}` is the OBJET of both `{solids[solid]}` and `{key}`", decl.span)
             solids.setdefault(solid, key)
 
     def _solid(self, name: str):
@@ -118,32 +120,33 @@ class _Checker:
             if var is None:
                 return
             if var.predefined or var.type == "TABLEAU" and s.index is None:
-                self.error("L103", f"`{s.target.span.text}` cannot be assigned", s.target.span,
+                self.error(codes.LM_NOT_ASSIGNABLE, f"`{s.target.span.text}` cannot be assigned", s.target.span,
                            help="ROBOT moves with DEPLACER; the sensor readings and constants are read-only"
                            if var.predefined else "assign its elements: name[i] := …")
                 return
             expected = var.type
             if s.index is not None:
                 if var.type != "TABLEAU":
-                    self.error("L201", f"`{s.target.span.text}` is not an array", s.target.span)
+                    self.error(codes.LM_TYPE_MISMATCH, f"`{s.target.span.text}` is not an array", s.target.span)
                     return
                 self.want(s.index, D.NUM)
                 expected = var.elem
             if not _fits(value, expected):
-                self.error("L201", f"a {value} value cannot be assigned to a {expected} variable", s.value.span)
+                self.error(codes.LM_TYPE_MISMATCH,
+                           f"a {value} value cannot be assigned to a {expected} variable", s.value.span)
         elif isinstance(s, S.MoveTo):
             self.frame(s.frame, movable=True)
             self.want(s.goal, D.FRAME)
             for v in s.via:
                 var = self.var(v)
                 if var is not None and var.type != D.FRAME:
-                    self.error("L201", f"VIA takes frames: `{v.span.text}` is {var.shown}", v.span)
+                    self.error(codes.LM_TYPE_MISMATCH, f"VIA takes frames: `{v.span.text}` is {var.shown}", v.span)
         elif isinstance(s, S.MoveBy):
             self.frame(s.frame, movable=True)
             self.want(s.transform, D.TRSF)
         elif isinstance(s, S.MoveAxis):
             if s.axis < 1:
-                self.error("L201", "axes are numbered from 1", s.span)
+                self.error(codes.LM_TYPE_MISMATCH, "axes are numbered from 1", s.span)
             self.want(s.value, D.REAL)
         elif isinstance(s, S.MoveAxes):
             for v in s.values:
@@ -154,10 +157,12 @@ class _Checker:
             if s.by is not None:
                 self.want(s.by, D.TRSF)
                 if s.frame.key in self.sym.objects:
-                    self.error("L201", "an OBJET is bound where it is: LIER … PAR applies to frames", s.by.span,
+                    self.error(codes.LM_TYPE_MISMATCH,
+                               "an OBJET is bound where it is: LIER … PAR applies to frames", s.by.span,
                                help=f"write LIER {s.frame.span.text} A {s.to.span.text}")
             if s.frame.key in ("robot", "station"):
-                self.error("L103", f"`{s.frame.span.text}` cannot be bound to another frame", s.frame.span)
+                self.error(codes.LM_NOT_ASSIGNABLE,
+                           f"`{s.frame.span.text}` cannot be bound to another frame", s.frame.span)
         elif isinstance(s, S.Unbind):
             self.frame(s.frame)
             if s.from_ is not None:
@@ -182,15 +187,15 @@ class _Checker:
         if var is None:
             return
         if var.type != D.FRAME:
-            self.error("L201", f"`{n.span.text}` is {var.shown}, not a frame", n.span)
+            self.error(codes.LM_TYPE_MISMATCH, f"`{n.span.text}` is {var.shown}, not a frame", n.span)
         elif movable and n.key == "station":
-            self.error("L103", "STATION does not move", n.span)
+            self.error(codes.LM_NOT_ASSIGNABLE, "STATION does not move", n.span)
 
     def var(self, n: S.Name) -> Var | None:
         var = self.sym.vars.get(n.key)
         if var is None:
             known = [v.name for v in self.sym.vars.values()]
-            self.error("L101", f"`{n.span.text}` is not declared", n.span,
+            self.error(codes.LM_UNDECLARED, f"`{n.span.text}` is not declared", n.span,
                        help=_did_you_mean(n.span.text, known) or "declare it in the VAR section")
         return var
 
@@ -198,7 +203,7 @@ class _Checker:
     def want(self, e, expected: str) -> None:
         t = self.expr(e)
         if not _fits(t, expected):
-            self.error("L201", f"expected {expected.replace('|', ' or ')}, found {t}", e.span)
+            self.error(codes.LM_TYPE_MISMATCH, f"expected {expected.replace('|', ' or ')}, found {t}", e.span)
 
     def expr(self, e) -> str | None:
         if isinstance(e, S.Num):
@@ -218,13 +223,13 @@ class _Checker:
             if var is None:
                 return None
             if var.type != "TABLEAU":
-                self.error("L201", f"`{e.name.span.text}` is not an array", e.name.span)
+                self.error(codes.LM_TYPE_MISMATCH, f"`{e.name.span.text}` is not an array", e.name.span)
                 return None
             return var.elem
         if isinstance(e, S.Neg):
             t = self.expr(e.operand)
             if t not in (None, D.NUM, D.REAL, D.VEC):
-                self.error("L201", f"a {t} has no opposite", e.span)
+                self.error(codes.LM_TYPE_MISMATCH, f"a {t} has no opposite", e.span)
                 return None
             return t
         if isinstance(e, S.Not):
@@ -244,33 +249,35 @@ class _Checker:
         if op in ("ET", "OU"):
             for side, t in ((e.left, a), (e.right, b)):
                 if t != D.BOOL:
-                    self.error("L201", f"{op} takes BOOLEEN values, found {t}", side.span)
+                    self.error(codes.LM_TYPE_MISMATCH, f"{op} takes BOOLEEN values, found {t}", side.span)
             return D.BOOL
         if op in ("<", ">", "<=", ">="):
             if a not in _NUMERIC or b not in _NUMERIC:
-                self.error("L201", f"`{op}` compares numbers, found {a} and {b}", e.span)
+                self.error(codes.LM_TYPE_MISMATCH, f"`{op}` compares numbers, found {a} and {b}", e.span)
             return D.BOOL
         if op in ("=", "<>"):
             if not (a in _NUMERIC and b in _NUMERIC or a == b == D.BOOL):
-                self.error("L201", f"`{op}` compares two numbers or two BOOLEEN values, found {a} and {b}", e.span)
+                self.error(codes.LM_TYPE_MISMATCH,
+                           f"`{op}` compares two numbers or two BOOLEEN values, found {a} and {b}", e.span)
             return D.BOOL
         result = _ARITH.get((op, a, b))
         if result is None:
-            self.error("L201", f"no `{op}` between {a} and {b}", e.span,
+            self.error(codes.LM_TYPE_MISMATCH, f"no `{op}` between {a} and {b}", e.span,
                        help="frames compose with transformations: frame * transformation" if op == "*" else None)
         return result
 
     def call(self, e: S.Call) -> str | None:
         sig = D.FUNCTIONS.get(e.name.key)
         if sig is None:
-            self.error("L202", f"unknown function `{e.name.span.text}`", e.name.span,
+            self.error(codes.LM_UNKNOWN_FUNCTION, f"unknown function `{e.name.span.text}`", e.name.span,
                        help=_did_you_mean(e.name.key, sorted(D.FUNCTIONS)) or "docs/lm.md lists the functions")
             for a in e.args:
                 self.expr(a)
             return None
         params, result = sig
         if len(e.args) != len(params):
-            self.error("L203", f"`{e.name.span.text}` takes {len(params)} argument{'s' * (len(params) != 1)}, "
+            self.error(codes.LM_ARGUMENT_COUNT,
+                       f"`{e.name.span.text}` takes {len(params)} argument{'s' * (len(params) != 1)}, "
                                f"given {len(e.args)}", e.span)
             for a in e.args:
                 self.expr(a)

@@ -14,6 +14,7 @@ import re
 from dataclasses import dataclass, field
 from functools import lru_cache
 
+from lmobj.compiler import codes
 from lmobj.compiler.diagnostics import Diagnostics
 from lmobj.compiler.source import SourceFile, Span
 
@@ -422,7 +423,7 @@ def parse_lm(source: SourceFile, diags: Diagnostics) -> Program | None:
         elif c == "}":
             depth_open = None
     if depth_open is not None:
-        diags.error("L002", "this comment is never closed", Span(source, depth_open, depth_open + 1),
+        diags.error(codes.LM_UNCLOSED_COMMENT, "this comment is never closed", Span(source, depth_open, depth_open + 1),
                     help="close it with `}`")
         return None
     try:
@@ -436,19 +437,20 @@ def parse_lm(source: SourceFile, diags: Diagnostics) -> Program | None:
         if isinstance(e, lark.UnexpectedCharacters):
             ch = text[pos] if pos < len(text) else ""
             what = "an unterminated string" if ch == "'" else f"`{ch}`" if ch.strip() else "this character"
-            diags.error("L001", f"{what} is not valid LM here", Span(source, pos, end),
+            diags.error(codes.LM_SYNTAX_ERROR, f"{what} is not valid LM here", Span(source, pos, end),
                         help=_expected(e))
         elif isinstance(e, lark.UnexpectedToken):
             tok = e.token
             if tok.type == "$END":
-                diags.error("L001", "the program ends too early", Span(source, len(text), len(text)),
+                diags.error(codes.LM_SYNTAX_ERROR, "the program ends too early", Span(source, len(text), len(text)),
                             help=_expected(e) or "an LM program ends with `FIN .`")
             else:
                 start, stop = tok.start_pos, tok.end_pos
-                diags.error("L001", f"`{text[start:stop]}` was not expected here", Span(source, start, stop),
+                diags.error(codes.LM_SYNTAX_ERROR,
+                            f"`{text[start:stop]}` was not expected here", Span(source, start, stop),
                             help=_expected(e))
         else:  # pragma: no cover - lark raises only the two above for LALR
-            diags.error("L001", "syntax error", Span(source, pos, end))
+            diags.error(codes.LM_SYNTAX_ERROR, "syntax error", Span(source, pos, end))
         return None
     marks = [(m.start(), int(m.group(1))) for m in _MARK.finditer(text)]
     return _Build(source, marks).program(tree.children[0] if tree.data == "start" else tree)

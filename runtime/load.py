@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lmobj.compiler import codes
 from lmobj.compiler.diagnostics import Diagnostic, Diagnostics
 from lmobj.compiler.files import is_stdio
 from lmobj.compiler.pipeline import compile_program, load_world, read_source
@@ -110,7 +111,7 @@ def _load_lm(path: Path, world: Path | None) -> Loaded:
         if out.lm is not None:
             span = out.lm.world_span
             if world is None and out.lm.world is None:
-                diags.error("L301", "this LM program names no world (MONDE 'file.lmw' ;)", out.lm.span,
+                diags.error(codes.LM_NO_WORLD, "this LM program names no world (MONDE 'file.lmw' ;)", out.lm.span,
                             help="give the cell with --world W.lmw")
             else:
                 where = world if world is not None else path.parent / out.lm.world
@@ -118,6 +119,6 @@ def _load_lm(path: Path, world: Path | None) -> Loaded:
                 out.world_path = where
             out.symbols = check_lm(out.lm, diags, out.world)
     except RecursionError:
-        diags.error("E017", "the LM program is nested too deeply", None)
+        diags.error(codes.NESTED_TOO_DEEPLY, "the LM program is nested too deeply", None)
     out.diagnostics = diags.sorted()
     return out

@@ -26,6 +26,7 @@ import unicodedata
 
 import numpy as np
 
+from lmobj.compiler import codes
 from lmobj.compiler import ir
 from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.diagnostics import Diagnostic, Severity
@@ -241,7 +242,7 @@ class _Writer:
                 _HANDLERS[type(n)](self, n)
             except _Refuse as r:
                 self.diagnostics.append(Diagnostic(
-                    Severity.ERROR, "E906", f"the LM target cannot express this: {r}", n.span,
+                    Severity.ERROR, codes.LM_CANNOT_EXPRESS_MOTION, f"the LM target cannot express this: {r}", n.span,
                     help="compile with --target ir for the simulator"))
 
     def n_MoveFrame(self, n: ir.MoveFrame) -> None:
@@ -435,7 +436,8 @@ class _Writer:
 
     def n_RuntimeSolve(self, n: ir.RuntimeSolve) -> None:
         self.diagnostics.append(Diagnostic(
-            Severity.ERROR, "E901", "the LM target cannot solve a situation at run time", n.span,
+            Severity.ERROR, codes.LM_CANNOT_SOLVE_AT_RUN_TIME,
+            "the LM target cannot solve a situation at run time", n.span,
             notes=("after the loops and conditions before it the mover's pose is known only at run time, and "
                    "this situation leaves it some freedom",),
             help="add relations until the situation fixes all six degrees of freedom (then it is an absolute "

@@ -4,7 +4,7 @@ CORRIGER (§2.3.4: the relations it corrects, SUIVANT and AMPLITUDE). Which rela
 
 from __future__ import annotations
 
-from .. import ast
+from .. import ast, codes
 from .context import Context
 from .expressions import direction, effort_condition, expect
 from .state import State, Type, Use
@@ -38,7 +38,7 @@ def check_corriger(cx: Context, ins: ast.Corriger, state: State) -> State:
     cx.situation(ins.situation, Use("CORRIGER", "correct", state))
     missing = [k for k, v in (("SUIVANT", ins.suivant), ("AMPLITUDE", ins.amplitude)) if v is None]
     if missing:
-        cx.diags.error("E504", f"CORRIGER without {' and '.join(missing)}", ins.span,
+        cx.diags.error(codes.UNBOUNDED_CORRECTION, f"CORRIGER without {' and '.join(missing)}", ins.span,
                        help="write `(CORRIGER situation (SUIVANT direction) (AMPLITUDE value))`")
     if ins.suivant is not None:
         direction(cx, ins.suivant.direction, state)

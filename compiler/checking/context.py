@@ -13,7 +13,7 @@ from __future__ import annotations
 from contextlib import contextmanager
 from typing import Callable, Iterator
 
-from .. import ast
+from .. import ast, codes
 from ..diagnostics import Diagnostics, LanguageError
 from ..world import Entity, Solid, World, check_joint_values
 from .state import Possibility, Resolved, State, Type, Use
@@ -65,7 +65,7 @@ class Context:
             return state
         except RecursionError:  # the innermost instruction whose nesting exhausts the stack
             what = f"the assignment to `{ins.target.text}`" if isinstance(ins, ast.Assign) else ast.KEYWORDS[type(ins)]
-            self.diags.error("E017", f"{what} is nested too deeply to check", ins.span,
+            self.diags.error(codes.NESTED_TOO_DEEPLY, f"{what} is nested too deeply to check", ins.span,
                              help="split deeply nested expressions and loops, e.g. into assignments")
             return state
 
@@ -81,7 +81,7 @@ class Context:
             self.entities[name.span] = e
         elif self.world.source is None and len(self.diags.items) > before:
             d = self.diags.items[-1]
-            if d.code == "E101":
+            if d.code == codes.UNKNOWN_NAME:
                 self.diags.items[-1] = type(d)(d.severity, d.code, d.message, d.span, d.labels,
                                                d.notes + ("no world file is loaded: give --world W.lmw or "
                                                           "(INIT-GEO \"W.lmw\")",), d.help)

@@ -4,7 +4,7 @@ type per variable), VRF-SITUATION as a statement (W002), SITUATION definitions (
 
 from __future__ import annotations
 
-from .. import ast
+from .. import ast, codes
 from ..diagnostics import Label
 from ..world import Kind
 from .context import Context
@@ -59,14 +59,15 @@ def check_assign(cx: Context, ins: ast.Assign, state: State) -> State:
         if known is None:
             cx.var_types[key] = (t, ins.target)
         elif known[0] is not t:
-            cx.diags.error("E505", f"`{ins.target.text}` is a {known[0].value}; it cannot be assigned a "
+            cx.diags.error(codes.VARIABLE_TYPE_CHANGED,
+                           f"`{ins.target.text}` is a {known[0].value}; it cannot be assigned a "
                            f"{t.value}", ins.value.span,
                            labels=[Label(known[1].span, f"first assigned a {known[0].value} here")])
     return State(state.possibilities, state.assigned | {key})
 
 
 def check_vrf_situation(cx: Context, ins: ast.VrfStatement, state: State) -> State:
-    cx.diags.warning("W002", "the value of VRF-SITUATION is not used", ins.span,
+    cx.diags.warning(codes.SITUATION_VALUE_UNUSED, "the value of VRF-SITUATION is not used", ins.span,
                      help="use it as a test: `(TANTQUE (NON (VRF-SITUATION …)) FAIRE …)`")
     cx.situation(ins.situation, Use("VRF-SITUATION", "verify", None))
     return state
@@ -76,11 +77,12 @@ def check_situation_def(cx: Context, ins: ast.SituationDef, state: State) -> Sta
     key = ins.name.key
     first = cx.situations.get(key)
     if first is not None and first is not ins:
-        cx.diags.error("E704", f"situation `{ins.name.text}` is defined twice", ins.name.span,
+        cx.diags.error(codes.SITUATION_ORDER, f"situation `{ins.name.text}` is defined twice", ins.name.span,
                        labels=[Label(first.name.span, "first defined here")])
         return state
     if any(e.kind is Kind.CONFIG for e in cx.world.lookup(ins.name.parts)):
-        cx.diags.error("E103", f"`{ins.name.text}` is already a configuration of the world", ins.name.span)
+        cx.diags.error(codes.DECLARED_TWICE,
+                       f"`{ins.name.text}` is already a configuration of the world", ins.name.span)
     cx.situations[key] = ins
     # Names are checked here; who moves is checked where the situation is used.
     cx.situation(ins.situation, Use("SITUATION", "define", None))

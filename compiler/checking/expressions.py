@@ -7,7 +7,7 @@ position). A VRF-SITUATION inside an expression is a situation, checked through 
 
 from __future__ import annotations
 
-from .. import ast
+from .. import ast, codes
 from ..diagnostics import Label
 from ..names import did_you_mean, name_key
 from ..world import LINE_LIKE, POINT_LIKE, VECTOR_LIKE
@@ -28,7 +28,7 @@ def direction(cx: Context, d: ast.Direction, state: State) -> None:
         elif isinstance(d.axis, ast.Var):
             cx.resolve(d.axis.name, LINE_LIKE, "an axis, a line or an edge")
         else:
-            cx.diags.error("E502", "expected an axis: `(MAKE-AXE :PT p :VECT v)` or the name of an axis",
+            cx.diags.error(codes.TYPE_MISMATCH, "expected an axis: `(MAKE-AXE :PT p :VECT v)` or the name of an axis",
                            d.axis.span)
 
 
@@ -53,14 +53,14 @@ def transform(cx: Context, t: ast.Transform, state: State | None) -> None:
 
 def effort_condition(cx: Context, cond: ast.Expr, state: State) -> None:
     if not isinstance(cond, ast.Compare):
-        cx.diags.error("E503", "an EFFORT condition is `(F > value)`", cond.span,
+        cx.diags.error(codes.MALFORMED_EFFORT, "an EFFORT condition is `(F > value)`", cond.span,
                        help="F is one of Fx Fy Fz Mx My Mz")
         return
     if not isinstance(cond.left, ast.Sensor):
-        cx.diags.error("E503", "an EFFORT condition compares a force or a moment", cond.left.span,
+        cx.diags.error(codes.MALFORMED_EFFORT, "an EFFORT condition compares a force or a moment", cond.left.span,
                        help="write `(Fz > 15)`: the left side is one of Fx Fy Fz Mx My Mz")
     elif cond.op != ">":
-        cx.diags.error("E503", f"EFFORT conditions use `>`, not `{cond.op}`", cond.span,
+        cx.diags.error(codes.MALFORMED_EFFORT, f"EFFORT conditions use `>`, not `{cond.op}`", cond.span,
                        help="the robot pushes until the force exceeds the value (thesis §2.3.4)")
     expect(cx, cond.right, Type.NUMBER, state, "a force threshold")
 
@@ -68,7 +68,7 @@ def effort_condition(cx: Context, cond: ast.Expr, state: State) -> None:
 def expect(cx: Context, e: ast.Expr, want: Type, state: State, where: str, names=VECTOR_LIKE) -> None:
     t = expr(cx, e, state, names)
     if t is not None and t is not want:
-        cx.diags.error("E502", f"{where} must be a {want.value}, found a {t.value}", e.span)
+        cx.diags.error(codes.TYPE_MISMATCH, f"{where} must be a {want.value}, found a {t.value}", e.span)
 
 
 def expr(cx: Context, e: ast.Expr, state: State, names: frozenset = VECTOR_LIKE) -> Type | None:
@@ -85,7 +85,7 @@ def expr(cx: Context, e: ast.Expr, state: State, names: frozenset = VECTOR_LIKE)
         for c in e.items:
             t = expr(cx, c, state)
             if t is not None and t is not Type.NUMBER:
-                cx.diags.error("E502", f"a vector component must be a number, found a {t.value}", c.span)
+                cx.diags.error(codes.TYPE_MISMATCH, f"a vector component must be a number, found a {t.value}", c.span)
                 ok = False
         return Type.VECTOR if ok else None
     if isinstance(e, ast.BinOp):
@@ -94,27 +94,27 @@ def expr(cx: Context, e: ast.Expr, state: State, names: frozenset = VECTOR_LIKE)
             return None
         if Type.BOOL in (a, b):
             bad = e.left if a is Type.BOOL else e.right
-            cx.diags.error("E502", f"`{e.op}` needs numbers or vectors, found a boolean", bad.span)
+            cx.diags.error(codes.TYPE_MISMATCH, f"`{e.op}` needs numbers or vectors, found a boolean", bad.span)
             return None
         if e.op in "+-":
             if a is not b:
-                cx.diags.error("E502", f"`{e.op}` between a {a.value} and a {b.value}", e.span)
+                cx.diags.error(codes.TYPE_MISMATCH, f"`{e.op}` between a {a.value} and a {b.value}", e.span)
                 return None
             return a
         if e.op == "*":
             if a is Type.VECTOR and b is Type.VECTOR:
-                cx.diags.error("E502", "`*` between two vectors", e.span)
+                cx.diags.error(codes.TYPE_MISMATCH, "`*` between two vectors", e.span)
                 return None
             return Type.VECTOR if Type.VECTOR in (a, b) else Type.NUMBER
         if b is Type.VECTOR:
-            cx.diags.error("E502", "division by a vector", e.right.span)
+            cx.diags.error(codes.TYPE_MISMATCH, "division by a vector", e.right.span)
             return None
         return a
     if isinstance(e, ast.Compare):
         a, b = expr(cx, e.left, state), expr(cx, e.right, state)
         for t, side in ((a, e.left), (b, e.right)):
             if t is not None and t is not Type.NUMBER:
-                cx.diags.error("E502", f"`{e.op}` compares numbers, found a {t.value}", side.span)
+                cx.diags.error(codes.TYPE_MISMATCH, f"`{e.op}` compares numbers, found a {t.value}", side.span)
                 return Type.BOOL
         return Type.BOOL
     if isinstance(e, (ast.Not, ast.And, ast.Or)):
@@ -123,7 +123,7 @@ def expr(cx: Context, e: ast.Expr, state: State, names: frozenset = VECTOR_LIKE)
         for o in operands:
             t = expr(cx, o, state)
             if t is not None and t is not Type.BOOL:
-                cx.diags.error("E502", f"{keyword} needs booleans, found a {t.value}", o.span)
+                cx.diags.error(codes.TYPE_MISMATCH, f"{keyword} needs booleans, found a {t.value}", o.span)
         return Type.BOOL
     if isinstance(e, ast.Vrf):
         cx.situation(e.situation, Use("VRF-SITUATION", "verify", None))
@@ -135,13 +135,13 @@ def var(cx: Context, e: ast.Var, state: State, names: frozenset) -> Type | None:
     key = e.name.key
     if key in cx.var_types:
         if key not in state.assigned:
-            cx.diags.error("E501", f"`{e.name.text}` may be used before it is assigned", e.span,
+            cx.diags.error(codes.UNASSIGNED_VARIABLE, f"`{e.name.text}` may be used before it is assigned", e.span,
                            labels=[Label(cx.var_types[key][1].span, "assigned here")],
                            help="assign it on every path before this point (a TANTQUE body may run zero "
                                 "times; a COND without SINON may run no clause)")
         return cx.var_types[key][0]
     if key in cx.assigned_anywhere:
-        cx.diags.error("E501", f"`{e.name.text}` is used before it is assigned", e.span,
+        cx.diags.error(codes.UNASSIGNED_VARIABLE, f"`{e.name.text}` is used before it is assigned", e.span,
                        labels=[Label(cx.assigned_anywhere[key].span, "assigned here")])
         return None
     what = "a point or a vertex" if names == POINT_LIKE else "a vector, an edge, a line or an axis"
@@ -153,5 +153,5 @@ def var(cx: Context, e: ast.Var, state: State, names: frozenset) -> Type | None:
         left, _, right = e.name.text.partition("-")
         if left and (name_key(left) in cx.var_types or right[:1].isdigit()):
             hint = f"binary minus needs spaces: `{left} - {right}`"
-    cx.diags.error("E101", f"unknown name `{e.name.text}`", e.span, help=hint)
+    cx.diags.error(codes.UNKNOWN_NAME, f"unknown name `{e.name.text}`", e.span, help=hint)
     return None

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import PurePosixPath
 
-from .. import ast
+from .. import ast, codes
 from ..diagnostics import Label
 from .context import Context
 from .state import Possibility, State
@@ -20,20 +20,20 @@ def check_placement(cx: Context) -> None:
     for i, ins in enumerate(top):
         if isinstance(ins, ast.InitGeo):
             if init_seen is not None:
-                cx.diags.error("E701", "INIT-GEO given twice", ins.span,
+                cx.diags.error(codes.INIT_GEO_MISPLACED, "INIT-GEO given twice", ins.span,
                                labels=[Label(init_seen.span, "first given here")])
             elif i != 0:
-                cx.diags.error("E701", "INIT-GEO must be the first instruction", ins.span,
+                cx.diags.error(codes.INIT_GEO_MISPLACED, "INIT-GEO must be the first instruction", ins.span,
                                labels=[Label(top[0].span, "the program starts here")])
             init_seen = ins
         if isinstance(ins, ast.FinGeo) and i != len(top) - 1:
-            cx.diags.error("E702", f"{ast.KEYWORDS[type(top[i + 1])]} after FIN-GEO", top[i + 1].span,
+            cx.diags.error(codes.AFTER_FIN_GEO, f"{ast.KEYWORDS[type(top[i + 1])]} after FIN-GEO", top[i + 1].span,
                            labels=[Label(ins.span, "the session ends here")],
                            help="FIN-GEO ends the session: it must be the last instruction")
     top_ids = {id(i) for i in top}
     for ins in ast.walk_instructions(top):
         if id(ins) not in top_ids and isinstance(ins, (ast.InitGeo, ast.FinGeo)):
-            cx.diags.error("E701" if isinstance(ins, ast.InitGeo) else "E702",
+            cx.diags.error(codes.INIT_GEO_MISPLACED if isinstance(ins, ast.InitGeo) else codes.AFTER_FIN_GEO,
                            f"{ast.KEYWORDS[type(ins)]} must be at the top level of the program", ins.span)
 
 
@@ -55,7 +55,7 @@ def model_file(cx: Context, ins) -> None:
     if "\0" in name or not name or name.startswith(("/", "\\")) or ".." in parts or \
             (len(name) > 1 and name[1] == ":"):
         shown = name.replace("\0", "\\0")
-        cx.diags.error("E607", f"the model file `{shown}` is not a name inside the "
+        cx.diags.error(codes.FILE_OUTSIDE_ALLOWED_FOLDERS, f"the model file `{shown}` is not a name inside the "
                        "model folder", ins.path.span,
                        help="model files are read and written in --model-dir (default: the program's "
                             "folder): give a relative name such as \"depart.lmm\"")
@@ -76,10 +76,12 @@ def check_restauration_base(cx: Context, ins: ast.RestaurationBase, state: State
         if key is None:
             some = len(missing) < len(state.possibilities) or \
                 any(s[0] == key for p in missing for s in p.saved)
-            cx.diags.error("E703", "RESTAURATION-BASE with nothing saved" + (" on some paths" if some else ""),
+            cx.diags.error(codes.NOTHING_SAVED,
+                           "RESTAURATION-BASE with nothing saved" + (" on some paths" if some else ""),
                            ins.span, help="save the model first with (SAUVEGARDE-BASE)")
         else:
-            cx.diags.warning("W004", f"`{key}` is not written by a SAUVEGARDE-BASE of this program", ins.span,
+            cx.diags.warning(codes.FOREIGN_MODEL_FILE,
+                             f"`{key}` is not written by a SAUVEGARDE-BASE of this program", ins.span,
                              notes=["it is read at run time; the checker assumes the gripper keeps what it "
                                     "holds"])
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .. import ast
+from .. import ast, codes
 from ..diagnostics import Label
 from ..world import Kind, Solid
 from .context import Context
@@ -33,7 +33,8 @@ def check_saisir(cx: Context, ins: ast.Saisir, state: State) -> State:
     holding = sorted({p.held for p in state.possibilities if p.held is not None})
     if holding:
         some = any(p.held is None for p in state.possibilities)
-        cx.diags.error("E301", f"SAISIR while {'perhaps ' if some else ''}holding `{cx.display(holding[0])}`",
+        cx.diags.error(codes.ALREADY_HOLDING,
+                       f"SAISIR while {'perhaps ' if some else ''}holding `{cx.display(holding[0])}`",
                        ins.span, help="release it first with LACHER" +
                        ("; on some paths through the loops and conditions above it is still held" if some else ""))
     grasp_state = state.map(lambda p: replace(p, held=None))
@@ -46,11 +47,12 @@ def check_saisir(cx: Context, ins: ast.Saisir, state: State) -> State:
         group = [cx.world.lookup((k,))[0] for k in sorted(p.group_of(obj.path[0]))]
         fixed = [s for s in group if isinstance(s, Solid) and s.is_fixed]
         if obj.is_fixed:
-            cx.diags.error("E304", f"`{obj.name}` is FIXE and cannot be grasped", ins.span,
+            cx.diags.error(codes.GRASPING_FIXED_SOLID, f"`{obj.name}` is FIXE and cannot be grasped", ins.span,
                            labels=[Label(obj.span, "declared FIXE here")] if obj.span else ())
             break
         if fixed:
-            cx.diags.error("E304", f"`{obj.name}` is assembled to the fixed solid `{fixed[0].name}`",
+            cx.diags.error(codes.GRASPING_FIXED_SOLID,
+                           f"`{obj.name}` is assembled to the fixed solid `{fixed[0].name}`",
                            ins.span, help="an ASSEMBLER-ed group moves as one; it cannot leave a fixed solid")
             break
     key = obj.path[0]
@@ -70,11 +72,12 @@ def grasped_object(cx: Context, ins: ast.Saisir, resolved: list[Resolved], state
         if named is None:
             return None
         if named.is_tool:
-            cx.diags.error("E304", "the robot cannot grasp its own tool", ins.object.span)
+            cx.diags.error(codes.GRASPING_FIXED_SOLID, "the robot cannot grasp its own tool", ins.object.span)
             return None
         if candidates and named.path[0] not in candidates:
             inferred = ", ".join(f"`{s.name}`" for s in candidates.values())
-            cx.diags.error("E305", f"SAISIR names `{ins.object.text}` but its situation is about {inferred}",
+            cx.diags.error(codes.OBJECT_MISMATCH,
+                           f"SAISIR names `{ins.object.text}` but its situation is about {inferred}",
                            ins.object.span)
             return None
         return named
@@ -83,12 +86,12 @@ def grasped_object(cx: Context, ins: ast.Saisir, resolved: list[Resolved], state
     if not candidates:
         if resolved or isinstance(unref(cx, ins.situation), (ast.JointCoords, ast.FrameTransform)) or \
                 is_config_ref(cx, ins.situation):
-            cx.diags.error("E303", "which object does SAISIR grasp?", ins.situation.span,
+            cx.diags.error(codes.GRASPED_OBJECT_UNKNOWN, "which object does SAISIR grasp?", ins.situation.span,
                            notes=["its situation relates the robot to no movable solid"],
                            help="name the object after the situation: `(SAISIR … bloc)`")
         return None
     names = " and ".join(f"`{s.name}`" for s in sorted(candidates.values(), key=lambda s: s.name))
-    cx.diags.error("E303", f"SAISIR could grasp {names}", ins.situation.span,
+    cx.diags.error(codes.GRASPED_OBJECT_UNKNOWN, f"SAISIR could grasp {names}", ins.situation.span,
                    help="name the object after the situation: `(SAISIR … name)`")
     return None
 
@@ -97,7 +100,8 @@ def check_lacher(cx: Context, ins: ast.Lacher, state: State) -> State:
     empty = [p for p in state.possibilities if p.held is None]
     if empty:
         some = len(empty) < len(state.possibilities)
-        cx.diags.error("E302", "LACHER while holding nothing" + (" on some paths" if some else ""), ins.span,
+        cx.diags.error(codes.HOLDING_NOTHING,
+                       "LACHER while holding nothing" + (" on some paths" if some else ""), ins.span,
                        help="grasp an object first with SAISIR" if not some else
                        "on some paths through the loops and conditions above nothing is grasped")
     after = state.map(lambda p: replace(p, held=None))
@@ -112,12 +116,12 @@ def check_assembler(cx: Context, ins: ast.Assembler, state: State) -> State:
         if s is not None and s not in solids:
             solids.append(s)
     if any(s.is_tool for s in solids):
-        cx.diags.error("E306", "the robot's tool cannot be assembled to an object", ins.span,
+        cx.diags.error(codes.CANNOT_ASSEMBLE, "the robot's tool cannot be assembled to an object", ins.span,
                        help="grasp the object with SAISIR instead")
         return state
     if len(solids) < 2:
         if len(solids) == len(ins.objects):
-            cx.diags.error("E306", "ASSEMBLER needs at least two different solids", ins.span)
+            cx.diags.error(codes.CANNOT_ASSEMBLE, "ASSEMBLER needs at least two different solids", ins.span)
         return state
     keys = [s.path[0] for s in solids]
 
@@ -125,7 +129,7 @@ def check_assembler(cx: Context, ins: ast.Assembler, state: State) -> State:
         merged = frozenset().union(*(p.group_of(k) for k in keys))
         fixed = [k for k in merged if cx.solid(k).is_fixed]
         if fixed and p.held is not None and p.held in merged:
-            cx.diags.error("E306", f"ASSEMBLER would bind the held `{cx.display(p.held)}` to the fixed "
+            cx.diags.error(codes.CANNOT_ASSEMBLE, f"ASSEMBLER would bind the held `{cx.display(p.held)}` to the fixed "
                            f"solid `{cx.display(sorted(fixed)[0])}`", ins.span,
                            help="release it with LACHER first")
         groups = frozenset(g for g in p.groups if not (g & merged)) | {merged}

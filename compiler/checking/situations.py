@@ -6,7 +6,7 @@ several relations whose poses are known statically (E801, through the solver).""
 from __future__ import annotations
 
 from ..diagnostics import Label
-from .. import ast
+from .. import ast, codes
 from ..names import did_you_mean
 from ..world import LINE_LIKE, PLANE_LIKE, POINT_LIKE, RELATABLE, Config, Entity, Kind
 from .context import Context
@@ -56,7 +56,8 @@ def situation(cx: Context, sit, use: Use, span=None) -> list[Resolved]:
             consistency(cx, out, use, span or sit.span)
         return out
     if use.geometric_only:
-        cx.diags.error("E207", f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not {_FORM_NAMES[type(sit)]}",
+        cx.diags.error(codes.SITUATION_FORM_NOT_ALLOWED,
+                       f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not {_FORM_NAMES[type(sit)]}",
                        sit.span)
         return []
     if isinstance(sit, ast.JointCoords):
@@ -67,7 +68,8 @@ def situation(cx: Context, sit, use: Use, span=None) -> list[Resolved]:
     if frame is not None and use.state is not None:
         moving = [p for p in use.state.possibilities if cx.owner_key(frame) in cx.mover(p)]
         if len(moving) < len(use.state.possibilities):
-            cx.diags.error("E202", f"frame `{sit.frame.text}` does not move with the robot", sit.frame.span,
+            cx.diags.error(codes.NEITHER_SIDE_MOVES,
+                           f"frame `{sit.frame.text}` does not move with the robot", sit.frame.span,
                            help="(repère transformation) moves a frame of the robot's tool or of the object it "
                                 "holds")
     transform(cx, sit.transform, use.state)
@@ -81,25 +83,26 @@ def _situation_ref(cx: Context, sit: ast.SituationRef, use: Use) -> list[Resolve
         return situation(cx, d.situation, use, sit.span)
     later = cx.defined_anywhere.get(key)
     if later is not None:
-        cx.diags.error("E704", f"situation `{sit.name.text}` is used before its definition", sit.span,
+        cx.diags.error(codes.SITUATION_ORDER, f"situation `{sit.name.text}` is used before its definition", sit.span,
                        labels=[Label(later.name.span, "defined here")])
         return []
     found = cx.world.lookup(sit.name.parts)
     configs = [e for e in found if isinstance(e, Config)]
     if configs:
         if use.geometric_only:
-            cx.diags.error("E207", f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not the joint "
+            cx.diags.error(codes.SITUATION_FORM_NOT_ALLOWED,
+                           f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not the joint "
                            f"configuration `{sit.name.text}`", sit.span)
             return []
         cx.entities[sit.name.span] = configs[0]
         cx.joint_values(configs[0].values, (sit.span,) * len(configs[0].values), sit.span)
         return []
     if found:
-        cx.diags.error("E104", f"`{sit.name.text}` is {found[0].kind.article}, not a situation", sit.span,
+        cx.diags.error(codes.WRONG_KIND, f"`{sit.name.text}` is {found[0].kind.article}, not a situation", sit.span,
                        help=f"a relation is written `({sit.name.text} SUR other)`")
         return []
     candidates = [d.name.text for d in cx.situations.values()] + cx.world.names_of({Kind.CONFIG})
-    cx.diags.error("E101", f"unknown situation `{sit.name.text}`", sit.span,
+    cx.diags.error(codes.UNKNOWN_NAME, f"unknown situation `{sit.name.text}`", sit.span,
                    help=did_you_mean(sit.name.text, candidates) or
                    "define it first with (SITUATION name situation)")
     return []
@@ -113,22 +116,26 @@ def relation(cx: Context, rel: ast.Relation, use: Use, *, first: bool) -> Resolv
     frames = (left.kind is Kind.REPERE, right.kind is Kind.REPERE)
     if frames[0] != frames[1]:
         frame, other = (left, right) if frames[0] else (right, left)
-        cx.diags.error("E204", f"frame `{frame.name}` is related to {other.kind.article} (`{other.name}`)",
+        cx.diags.error(codes.FRAME_TO_NON_FRAME,
+                       f"frame `{frame.name}` is related to {other.kind.article} (`{other.name}`)",
                        rel.span, help="a frame can only be placed on a frame: (repère SUR repère)")
         return None
     if frames[0] and use.geometric_only:
-        cx.diags.error("E207", f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not frames", rel.span)
+        cx.diags.error(codes.SITUATION_FORM_NOT_ALLOWED,
+                       f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not frames", rel.span)
         return None
     lo, ro = cx.owner_key(left), cx.owner_key(right)
     if lo is not None and lo == ro:
-        cx.diags.error("E203", f"`{rel.left.text}` and `{rel.right.text}` both belong to `{left.solid.name}`",
+        cx.diags.error(codes.SAME_SOLID_RELATION,
+                       f"`{rel.left.text}` and `{rel.right.text}` both belong to `{left.solid.name}`",
                        rel.span, help="a relation places one solid relative to another")
         return None
     if use.role in ("contact", "maintain", "guard"):
         virtual = [e for e in (left, right) if not e.real]
         if virtual and (first or use.role != "contact"):
             e = virtual[0]
-            cx.diags.error("E205", f"`{e.name}` is {e.kind.article}, a virtual entity: a contact is between "
+            cx.diags.error(codes.CONTACT_NOT_REAL,
+                           f"`{e.name}` is {e.kind.article}, a virtual entity: a contact is between "
                            "faces, edges and vertices", rel.span,
                            labels=[Label(e.span, "declared here")] if e.span else ())
             return None
@@ -136,7 +143,7 @@ def relation(cx: Context, rel: ast.Relation, use: Use, *, first: bool) -> Resolv
             kinds = {_shape(left), _shape(right)}
             if "plane" not in kinds:
                 a, b = _shape(left), _shape(right)
-                cx.diags.error("E206", f"no contact primitive for a {a}–{b} contact", rel.span,
+                cx.diags.error(codes.NO_CONTACT_PRIMITIVE, f"no contact primitive for a {a}–{b} contact", rel.span,
                                help="the contact functions of §4.3.1 make point–plane, line–plane and "
                                     "plane–plane contacts")
                 return None
@@ -168,7 +175,8 @@ def mover_rule(cx: Context, rel: ast.Relation, left: Entity, right: Entity, use:
     total = len(use.state.possibilities)
     if both:
         some = " on some paths" if len(both) < total else ""
-        cx.diags.error("E201", f"both `{rel.left.text}` and `{rel.right.text}` move with the robot{some}",
+        cx.diags.error(codes.BOTH_SIDES_MOVE,
+                       f"both `{rel.left.text}` and `{rel.right.text}` move with the robot{some}",
                        rel.span, notes=[_holding_note(cx, both)],
                        help="one side of a relation must stay where it is (thesis §3.5)")
     if neither:
@@ -180,7 +188,8 @@ def mover_rule(cx: Context, rel: ast.Relation, left: Entity, right: Entity, use:
             hint = f"one side must belong to the robot's tool or to the object it holds (`{cx.display(held[0])}`)"
         else:
             hint = "the robot holds nothing here: one side must belong to its tool (grasp an object with SAISIR)"
-        cx.diags.error("E202", f"neither `{rel.left.text}` nor `{rel.right.text}` moves with the robot{some}",
+        cx.diags.error(codes.NEITHER_SIDE_MOVES,
+                       f"neither `{rel.left.text}` nor `{rel.right.text}` moves with the robot{some}",
                        rel.span, notes=[_owner_note(left), _owner_note(right)], help=hint)
 
 
@@ -213,7 +222,8 @@ def consistency(cx: Context, resolved: list[Resolved], use: Use, span) -> None:
         spans = {id(rel): rel.span for _, _, rel in pairs}
         labels = [Label(spans[id(rel)], f"off by {res.distance:.3g} mm and {res.angle:.3g} rad")
                   for (_, _, rel), res in zip(pairs, sol.residuals) if not res.ok]
-        cx.diags.error("E801", "no motion satisfies every relation of this situation", span, labels=labels,
+        cx.diags.error(codes.INCONSISTENT_SITUATION,
+                       "no motion satisfies every relation of this situation", span, labels=labels,
                        notes=["the residuals are those of the motion that comes nearest"])
 
 

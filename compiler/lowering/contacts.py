@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import ast, contact, ir
+from .. import ast, codes, contact, ir
 from ..diagnostics import Label
 from ..geometry import Pose, axis_angle_to_matrix, concat, normalize
 from ..solve import Motion, Rel, Solution, relation_residual, solve
@@ -32,7 +32,8 @@ def guards(cx: Lowering, sit, view: Pose) -> tuple:
     try:
         rels = cx.rels(sit, hint=True)
     except Unknown:
-        cx.diags.error("E903", "GARDE needs the poses of its contacts before the program runs, to know which "
+        cx.diags.error(codes.CONTACT_POSE_NOT_STATIC,
+                       "GARDE needs the poses of its contacts before the program runs, to know which "
                        "sensor to watch; they are known only at run time here", getattr(sit, "span", None),
                        help="guard contacts with solids whose poses the program knows (not after "
                             "RESTAURATION-BASE of a model saved by another session)")
@@ -181,14 +182,16 @@ def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *, approach:
             except Unknown:
                 found = None
         if found is None:
-            cx.diags.error("E903", "REALISER-C needs the poses of its contact before the program runs, to "
+            cx.diags.error(codes.CONTACT_POSE_NOT_STATIC,
+                           "REALISER-C needs the poses of its contact before the program runs, to "
                            "compute its parameters (§4.3.2); they are known only at run time here", ins.span,
                            help="contact solids whose poses the program knows (not after RESTAURATION-BASE "
                                 "of a model saved by another session)")
             cx.model.forget_mover()
             return None
         if approach:
-            cx.diags.warning("W006", "the mover's pose is known only at run time here: the contact's "
+            cx.diags.warning(codes.CONTACT_FROM_LAST_POSE,
+                             "the mover's pose is known only at run time here: the contact's "
                              "parameters are computed from its last known pose, and the contact is sought from "
                              "where the robot is, with no approach move", ins.span,
                              help="precede the REALISER-C with a REALISER-S that fixes the pose, or keep the "
@@ -209,7 +212,7 @@ def _incompatible(cx: Lowering, ins, rels: list, kept: list) -> None:
     alone = solve(rels).motion
     broken = [r for r in kept if not relation_residual(r, alone).ok] or kept
     labels = [Label(r.span, "kept here") for r in broken if r.span is not None]
-    cx.diags.error("E907", "this contact cannot be made while keeping the contacts of MAINTENIR",
+    cx.diags.error(codes.INCOMPATIBLE_CONTACT, "this contact cannot be made while keeping the contacts of MAINTENIR",
                    rels[0].span or ins.span, labels=labels,
                    notes=[f"making {rels[0].text} breaks {r.text}" for r in broken],
                    help="keep only the contacts the new one is compatible with, or break them first "
@@ -282,7 +285,8 @@ def _reached(cx: Lowering, ins, p: Primitive, rotation_frame: np.ndarray, rotati
     dirs = [R @ d for d in dirs + [start.R @ m.direction for m in p.maintained]]
     reached = contact.reached(p.rels, R, centre, dirs)
     if reached is None:
-        cx.diags.warning("W007", "the contact primitive's moves cannot reach the pose that satisfies this "
+        cx.diags.warning(codes.CONTACT_MOVE_MISSES_POSE,
+                         "the contact primitive's moves cannot reach the pose that satisfies this "
                          "situation: the model takes the nearest pose", ins.span,
                          help="seek the contact along a direction that can reach it (SUIVANT), or keep "
                               "fewer contacts")
@@ -328,7 +332,8 @@ def lower_supprimer_c(cx: Lowering, ins: ast.SupprimerC) -> list:
             except Unknown:
                 rels = None
         if rels is None:
-            cx.diags.error("E903", "SUPPRIMER-C needs the poses of its contact before the program runs, to "
+            cx.diags.error(codes.CONTACT_POSE_NOT_STATIC,
+                           "SUPPRIMER-C needs the poses of its contact before the program runs, to "
                            "know which way to move away", ins.span,
                            help="give the direction: (SUIVANT (x y z)), in the tool frame")
             cx.model.forget_mover()

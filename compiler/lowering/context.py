@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from .. import ast, ir
+from .. import ast, codes, ir
 from ..check import TypedProgram
 from ..contact import ANGLE_EPS
 from ..diagnostics import Diagnostic, Diagnostics, LanguageError, Severity
@@ -122,12 +122,13 @@ class Lowering:
             self.diags.items.append(e.diagnostic)
             return []
         except RecursionError:  # the innermost instruction whose nesting exhausts the stack
-            self.diags.error("E017", f"{ast.KEYWORDS.get(type(ins), 'this instruction')} is nested too deeply to "
+            self.diags.error(codes.NESTED_TOO_DEEPLY,
+                             f"{ast.KEYWORDS.get(type(ins), 'this instruction')} is nested too deeply to "
                              "lower", ins.span, help="split deeply nested expressions and loops, e.g. into "
                                                      "assignments")
             return []
         except NotConstant as e:
-            self.diags.error("E904", "a value known before the program runs is needed here", e.expr.span,
+            self.diags.error(codes.CONSTANT_NEEDED, "a value known before the program runs is needed here", e.expr.span,
                              help="sensor readings and variables are known only at run time; CORRIGER takes "
                                   "them, transformations and contact directions do not")
             return []
@@ -224,7 +225,7 @@ class Lowering:
     def inconsistent(self, sol: Solution, sit, ins) -> None:
         """E801: no motion satisfies every relation of the situation."""
         bad = [r for r in sol.residuals if not r.ok]
-        self.diags.error("E801", "no motion satisfies every relation of this situation", ins.span,
+        self.diags.error(codes.INCONSISTENT_SITUATION, "no motion satisfies every relation of this situation", ins.span,
                          notes=[f"{r.relation} is off by {r.distance:.3g} mm and {r.angle:.3g} rad" for r in bad])
 
     # == the move of the repère déplaçable ==========================================================

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .. import ast, ir
+from .. import ast, codes, ir
 from ..geometry import Pose, concat
 from ..kinematics import tool_pose
 from ..solve import solve
@@ -110,7 +110,8 @@ def _anchor(cx: Lowering, sit) -> dict:
         return {}
     if len(corrected) > 1:
         names = ", ".join(cx.model.names[k] for k in corrected)
-        cx.diags.error("E905", f"this target depends on several solids whose poses are known only at run "
+        cx.diags.error(codes.SEVERAL_CORRECTED_SOLIDS,
+                       f"this target depends on several solids whose poses are known only at run "
                        f"time ({names}: corrected, or placed where a contact found them)",
                        getattr(sit, "span", None),
                        help="give the target relative to one of them")
@@ -201,19 +202,21 @@ def _via_poses(cx: Lowering, item) -> tuple:
     if isinstance(sit, ast.FrameTransform):
         motion = _frame_motion(cx, sit, tool)
         if motion is None:
-            raise error("E903", "this VIA point needs the pose of its frame before the program runs",
+            raise error(codes.CONTACT_POSE_NOT_STATIC,
+                        "this VIA point needs the pose of its frame before the program runs",
                         sit.span)
         return (concat(tool, motion),)
     try:
         rels = cx.rels(sit, hint=True)
     except Unknown:
-        raise error("E903", "this VIA point needs poses known before the program runs; they are known "
+        raise error(codes.CONTACT_POSE_NOT_STATIC,
+                    "this VIA point needs poses known before the program runs; they are known "
                     "only at run time here", sit.span,
                     help="pass through joint configurations (CONFIG) or frames of solids whose poses the "
                          "program knows") from None
     sol = solve(rels)
     if not sol.ok:
-        raise error("E801", "no motion satisfies every relation of this VIA situation", sit.span)
+        raise error(codes.INCONSISTENT_SITUATION, "no motion satisfies every relation of this VIA situation", sit.span)
     return (concat(tool, sol.motion.pose()),)
 
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .. import ast, ir
+from .. import ast, codes, ir
 from ..geometry import Pose, axis_angle_to_matrix, concat
 from ..limits import MAX_MAGNITUDE, MIN_DIRECTION, in_range, range_message
 from ..world import Feature
@@ -18,7 +18,7 @@ from .context import Lowering, NotConstant, Unknown, error
 def within_range(v, e: ast.Expr):
     """``v``, the value of ``e``, when finite and at most MAX_MAGNITUDE (else E508 at ``e``)."""
     if not in_range(v):
-        raise error("E508", range_message(v), e.span,
+        raise error(codes.CONSTANT_OUT_OF_RANGE, range_message(v), e.span,
                     help=f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude, computed ones too")
     return v
 
@@ -47,7 +47,7 @@ def direction(cx: Lowering, e: ast.Expr, what: str) -> np.ndarray:
     v = const_vector(cx, e)
     n = float(np.linalg.norm(v))
     if n <= MIN_DIRECTION:
-        raise error("E507", f"{what} is the zero vector", e.span, help="give a direction, e.g. (0 0 1)")
+        raise error(codes.ZERO_DIRECTION, f"{what} is the zero vector", e.span, help="give a direction, e.g. (0 0 1)")
     return v / n
 
 
@@ -61,7 +61,7 @@ def check_constant(cx: Lowering, e: ast.Expr | None, what: str | None = None) ->
         return
     within_range(v, e)
     if what is not None and isinstance(v, np.ndarray) and float(np.linalg.norm(v)) <= MIN_DIRECTION:
-        raise error("E507", f"{what} is the zero vector", e.span, help="give a direction, e.g. (0 0 1)")
+        raise error(codes.ZERO_DIRECTION, f"{what} is the zero vector", e.span, help="give a direction, e.g. (0 0 1)")
 
 
 def transform(cx: Lowering, t: ast.Transform) -> Pose:
@@ -74,7 +74,7 @@ def transform(cx: Lowering, t: ast.Transform) -> Pose:
     if isinstance(t, ast.Trsf):
         q = np.array([const(cx, c) for c in t.quaternion])
         if float(np.linalg.norm(q)) <= MIN_DIRECTION:
-            raise error("E507", "the quaternion is zero", t.quaternion[0].span.to(t.quaternion[-1].span),
+            raise error(codes.ZERO_DIRECTION, "the quaternion is zero", t.quaternion[0].span.to(t.quaternion[-1].span),
                         help="a rotation quaternion is (w x y z) with w² + x² + y² + z² = 1, e.g. (1 0 0 0)")
         return Pose.from_quaternion(q, const_vector(cx, t.translation))
     out = Pose.identity()
@@ -124,7 +124,8 @@ def runtime_or_tool(cx: Lowering, e: ast.Expr, tool: Pose | None, *, point: bool
         try:
             return vec(in_tool(cx, e, tool or cx.hint, point=True))
         except Unknown:
-            raise error("E903", f"the point of `{e.name.text}` is needed before the program runs; its "
+            raise error(codes.CONTACT_POSE_NOT_STATIC,
+                        f"the point of `{e.name.text}` is needed before the program runs; its "
                         "pose is known only at run time here", e.span) from None
     if tool is not None:
         try:
