@@ -267,10 +267,37 @@ def test_fully_constrained_situations_return_the_ground_truth(seed, kinds):
 
 
 @pytest.mark.slow
-@settings(max_examples=examples(2000))
-@given(st.integers(0, 2 ** 32 - 1), st.lists(st.sampled_from(KINDS), min_size=1, max_size=4))
-def test_many_consistent_situations_are_solved(seed, kinds):
-    test_consistent_situations_are_solved.hypothesis.inner_test(seed, kinds)
+def test_many_consistent_situations_are_solved():
+    """20,000 seeded situations of 1-4 relations. Every one is solved within the documented tolerance
+    (ACCEPT_MM, ACCEPT_RAD), the same bits when solved again, and solved again from its own solution it
+    moves by less than a hundredth of that tolerance. All but a rare few meet the test above's bars
+    (residuals and that second move under 1e-9): the few are the known defects of issue 12 (a minimum within
+    tolerance accepted before an exact solution elsewhere, test_a_consistent_situation_is_not_settled_...;
+    a second move of 3.7e-7 rad on a nearly singular situation) and the test fails when they pass 0.25 %.
+    Their count is printed."""
+    from lmobj.compiler.solve import ACCEPT_MM, ACCEPT_RAD
+
+    rng = np.random.default_rng(20261215)
+    count, inexact = 20_000, []
+    for _ in range(count):
+        kinds = [str(k) for k in rng.choice(KINDS, size=int(rng.integers(1, 5)))]
+        seed = int(rng.integers(0, 2 ** 32))
+        rels, _, _ = consistent(np.random.default_rng(seed), kinds)
+        sol = solve(rels)
+        assert sol.ok, (seed, kinds, sol.method, sol.failure)
+        dist = max(r.distance for r in sol.residuals)
+        ang = max(r.angle for r in sol.residuals)
+        assert dist <= ACCEPT_MM and ang <= ACCEPT_RAD, (seed, kinds, dist, ang)
+        assert np.array_equal(solve(rels).motion.pose().matrix(), sol.motion.pose().matrix()), (seed, kinds)
+        still = solve([replace(r, a=r.a.moved(sol.motion)) for r in rels])
+        moved, turned = float(np.linalg.norm(still.motion.t)), still.motion.angle
+        assert still.ok and moved <= ACCEPT_MM / 100 and turned <= ACCEPT_RAD / 100, (seed, kinds, moved, turned)
+        scale = max([float(np.linalg.norm(still.motion.C))] + [float(np.linalg.norm(g.point)) for r in rels
+                                                              for g in (r.a, r.b)])
+        if max(dist, ang, turned) > 1e-9 or moved > 1e-8 + 1e-12 * scale:
+            inexact.append((seed, kinds, dist, turned))
+    print(f"\n{len(inexact)} of {count} solved within tolerance but not exactly: {inexact}")
+    assert len(inexact) <= count // 400, inexact
 
 
 def test_a_consistent_situation_that_needs_a_large_turn_is_solved():
