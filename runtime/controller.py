@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat
+from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat, matrix_to_quaternion, quaternion_to_matrix
 from lmobj.compiler.ir import SPEED_FINE  # a Cartesian move this slow or slower is a fine motion
 
 from .arm import Arm, Unreachable
@@ -47,6 +47,19 @@ GRIPPER_STEPS = 150  # 0.3 s to open or close
 FORCE_LIMIT = 250.0  # N
 COLLISION_MARGIN = 3.0  # N: a transfer's force must grow by more than this past its start to be a collision
 ARRIVAL_MM, ARRIVAL_DEG = 0.5, 0.5  # a transfer ends this close to its target at least (or INCERTITUDE)
+SETPOINT_DECIMALS = 6, 10  # the resolution of a Cartesian setpoint: 1e-6 mm, 1e-10 per quaternion component
+
+
+def setpoint(pose: Pose) -> Pose:
+    """``pose`` as the controller takes it: its position rounded to 1 nm and its orientation's unit
+    quaternion to 10 decimals (about 2e-10 rad). A program computes a target by its own chain of
+    products (the LM by its expressions, the IR executor by its model), and two chains that are equal
+    in exact arithmetic differ in the last bits; a contact is chaotic enough that the bits show in the
+    end (a goujon loop: 0.3 mm after a few corrections). Rounded, equal targets are the same setpoint,
+    as on a controller whose setpoints have a finite resolution (docs/runtime.md)."""
+    t = np.round(np.asarray(pose.t, float), SETPOINT_DECIMALS[0]) + 0.0
+    q = np.round(matrix_to_quaternion(pose.R), SETPOINT_DECIMALS[1])
+    return Pose(quaternion_to_matrix(q), t)
 
 
 @dataclass
@@ -238,7 +251,7 @@ class Controller:
         q0 = self.arm.from_program(initial_configuration(world))
         self.sim.reset_joints(q0)
         self.q_cmd = q0
-        self.tool_cmd = self.arm.fk(q0)
+        self.tool_cmd = setpoint(self.arm.fk(q0))
         self.report = Report(program_name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
         self.record: InstrRecord | None = None
         self._open: InstrRecord | None = None  # begun, not yet ended
@@ -289,6 +302,7 @@ class Controller:
 
     def servo(self, tool_target: Pose) -> np.ndarray:
         """Command the tool to ``tool_target`` (a small step), let it settle for one control step, sense."""
+        tool_target = setpoint(tool_target)
         try:
             q = self.arm.ik(tool_target, self.q_cmd)
         except Unreachable as e:
@@ -312,6 +326,7 @@ class Controller:
         if q_goal is not None:
             waypoints = [self.q_cmd, q_goal]
         else:
+            targets = [setpoint(t) for t in targets]
             try:
                 waypoints = joint_path(self.arm, self.q_cmd, self.tool_cmd, targets, mode)
             except Unreachable as e:
@@ -326,7 +341,7 @@ class Controller:
             if i % SETTLE == 0:
                 self._collision(self.sense(), start)
         self.q_cmd = np.asarray(waypoints[-1], float)
-        self.tool_cmd = targets[-1] if q_goal is None else self.arm.fk(self.q_cmd)
+        self.tool_cmd = targets[-1] if q_goal is None else setpoint(self.arm.fk(self.q_cmd))
         self.sim.command(self.q_cmd)
         for _ in range(2):  # let it come to rest
             self.sim.step(SETTLE)
@@ -352,6 +367,7 @@ class Controller:
 
     def fine_path(self, target: Pose, stop=None, step_mm: float = FINE_STEP_MM, step_deg: float = FINE_STEP_DEG):
         """Go to ``target`` in small steps; ``stop(wrench)`` true ends the move early (returns True)."""
+        target = setpoint(target)
         n = pose_steps(self.tool_cmd, target, step_mm, step_deg)
         for pose in slerp_poses(self.tool_cmd, target, n):
             w = self.servo(pose)

@@ -33,11 +33,15 @@ from lmobj.compiler.diagnostics import Diagnostic, Severity
 from lmobj.compiler.geometry import Pose, concat, rotation_between
 
 RAD = 180.0 / math.pi
+DECIMALS = 10  # as the IR JSON's (targets/ir.py)
 
 
 def num(x: float) -> str:
-    s = f"{float(x):.6f}"
-    return "0.000000" if s == "-0.000000" else s
+    """``x`` with the IR's 10 decimals (targets/ir.py), trailing zeros dropped down to 6: the LM and the
+    IR JSON carry the same numbers, so that running either commands the same setpoints."""
+    s = f"{float(x):.{DECIMALS}f}"
+    s = s[:len(s) - min(len(s) - len(s.rstrip("0")), DECIMALS - 6)]
+    return s[1:] if s.startswith("-") and not s.strip("-0.") else s
 
 
 def vect(v) -> str:

@@ -206,7 +206,7 @@ def test_simplified_version_contacts_use_the_thesis_functions():
     lm = lm_of(ANNEXE / "simplifie.lmo")
     assert "iret := contactz(" in lm
     # the maintained plane contact turns about the moving face's centroid, like the free one
-    assert "iret := ctctplpl(TRANSLAT(VECT(-0.707107, 0.000000, 0.707107), 28.284271), 0, 15.000000," in lm
+    assert "iret := ctctplpl(TRANSLAT(VECT(-0.7071067812, 0.000000, 0.7071067812), 28.2842712475), 0, 15.000000," in lm
     assert "iret := ctcptpl(1, -15.000000," in lm
     d = contacts(ir)[0]  # step D: the rotation frame is the tool origin projected on F1
     assert np.allclose(d["rotation_frame"], [0, 0, 40], atol=1e-6)
@@ -488,7 +488,7 @@ def test_corriger_turns_by_its_amplitude_in_radians(tmp_path):
     assert correct["node"] == "Correct" and correct["kind"] == "rotation"
     R = np.array(correct["transform_world"])[:3, :3]
     assert math.degrees(math.acos((np.trace(R) - 1) / 2)) == pytest.approx(math.degrees(0.02), abs=1e-6)
-    assert "DEPLACER nvrep DE ROT(VECT(0.000000, 0.000000, 1.000000), 1.145916) ;" in lm_of(path)
+    assert "DEPLACER nvrep DE ROT(VECT(0.000000, 0.000000, 1.000000), 1.1459155903) ;" in lm_of(path)
 
 
 def test_the_tantque_bound_comes_from_the_world_or_the_command_line(tmp_path):

@@ -371,3 +371,21 @@ def test_the_grasp_error_holds_the_part_off(tmp_path):
     dist, ang = error(offsets[0], offsets[1])
     assert 0.05 < dist <= 1.05 and 0.02 < ang <= 1.05, (dist, ang)
     assert abs(offsets[1].t[2] - offsets[0].t[2]) < 0.05  # not into the support
+
+
+def test_setpoints_have_the_controllers_resolution():
+    """Two chains of products equal in exact arithmetic (the LM's, the IR executor's) differ in the last
+    bits; the controller rounds them to the same setpoint: 1 nm, 10 decimals of the unit quaternion."""
+    from lmobj.compiler.geometry import axis_angle_to_matrix
+    from lmobj.runtime.controller import setpoint
+
+    plate = Pose(axis_angle_to_matrix([0.3, -0.2, 1.0], 0.7), np.array([449.53301512, 100.07020604, 30.0683]))
+    offset = Pose(axis_angle_to_matrix([1.0, 0.0, 0.0], math.pi), np.array([0.0, 0.0, 35.0]))
+    moved = Pose(axis_angle_to_matrix([0.0, 0.0, 1.0], 1e-3), np.array([0.011, -0.027, 0.0]))
+    a = concat(offset, concat(plate, moved))  # plate moved, then the offset in it
+    b = concat(concat(offset, plate), moved)
+    assert not (np.array_equal(a.t, b.t) and np.array_equal(a.R, b.R))  # the last bits differ
+    sa, sb = setpoint(a), setpoint(b)
+    assert np.array_equal(sa.t, sb.t) and np.array_equal(sa.R, sb.R)
+    assert float(np.abs(sa.t - a.t).max()) <= 5e-7 and float(np.abs(sa.R - a.R).max()) < 1e-9
+    assert np.array_equal(setpoint(sa).t, sa.t)
