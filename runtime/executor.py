@@ -373,7 +373,10 @@ class Executor:
 
         saved = self.model.saves.get(n.path)
         if saved is None and n.path is not None and self.model_dir is not None:
-            saved = load(self.model_dir / n.path, self.model)
+            try:
+                saved = load(self.model_dir / n.path, self.model)
+            except ValueError as e:
+                raise RunFailure(str(e), n) from None
         if saved is None:
             where = f" and there is no file {self.model_dir / n.path}" if n.path and self.model_dir else ""
             raise RunFailure(f"no saved model `{n.path}`: this run did not save it{where}", n)

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from lmobj.compiler.geometry import Pose
@@ -30,20 +31,45 @@ def save(path: Path, model) -> None:
 
 def load(path: Path, model):
     """A copy of ``model`` with the solids' poses read from ``path``; None if there is no such file.
-    Raises ``ValueError`` on a file that is not a model file."""
+    Raises ``ValueError`` (with what is wrong) on anything else than a model file: not a regular file,
+    larger than the input limit, not UTF-8 JSON, another format, a pose that is not three finite
+    numbers and a non-zero quaternion of four."""
+    from lmobj.compiler.files import read_bounded
+
+    path = Path(path)
     try:
-        obj = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        return None
-    except (OSError, json.JSONDecodeError) as e:
+        if not path.exists():
+            return None
+        if not path.is_file():
+            raise ValueError(f"cannot read model file {path}: not a regular file")
+        obj = json.loads(read_bounded(path).decode("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ValueError(f"cannot read model file {path}: {e}") from e
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
         raise ValueError(f"{path} is not a {FORMAT} file")
+    solids = obj.get("solids", {})
+    if not isinstance(solids, dict):
+        raise ValueError(f"{path}: `solids` is not an object")
     out = model.copy()
     keys = {n: k for k, n in model.names.items()}
-    for name, p in obj.get("solids", {}).items():
+    for name, p in solids.items():
         k = keys.get(name)
         if k is None or k in out.attached:
             continue
-        out.poses[k] = None if p is None else Pose.from_quaternion(p["quaternion"], p["position"])
+        out.poses[k] = None if p is None else _read_pose(path, name, p)
     return out
+
+
+def _read_pose(path: Path, name: str, p) -> Pose:
+    def numbers(key: str, n: int) -> list[float]:
+        v = p.get(key) if isinstance(p, dict) else None
+        ok = (isinstance(v, list) and len(v) == n
+              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+        if not ok:
+            raise ValueError(f"{path}: the {key} of `{name}` is not {n} finite numbers")
+        return [float(x) for x in v]
+
+    t, q = numbers("position", 3), numbers("quaternion", 4)
+    if math.hypot(*q) < 1e-9:
+        raise ValueError(f"{path}: the quaternion of `{name}` is zero")
+    return Pose.from_quaternion(q, t)

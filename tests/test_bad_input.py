@@ -237,3 +237,39 @@ def test_a_fixed_solid_around_the_robots_start_is_E954(tmp_path):
     assert d.span.file.name.endswith("annexe-a.lmw") and d.span.text == "mur"
     (tmp_path / "annexe-a.lmw").write_text(world + wall.replace("(506 0 240)", "(506 0 600)"), encoding="utf-8")
     assert "E954" not in codes(compile_program(path, target="lm"))
+
+
+# -- model files read by RESTAURATION-BASE ----------------------------------------------------------
+
+@pytest.mark.parametrize("content", [
+    b'{"format": "lmobj-model/1", "solids": 3', b"[1, 2]", b"\xff\xfe", b'{"format": "lmobj-model/1", "solids": []}',
+    b'{"format": "lmobj-model/1", "solids": {"bloc": {"position": [1, 2], "quaternion": [1, 0, 0, 0]}}}',
+    b'{"format": "lmobj-model/1", "solids": {"bloc": {"position": [1, 2, 3], "quaternion": [0, 0, 0, 0]}}}',
+    b'{"format": "lmobj-model/1", "solids": {"bloc": {"position": [1, 2, 1e999], "quaternion": [1, 0, 0, 0]}}}',
+    b'{"format": "lmobj-model/1", "solids": {"bloc": 7}}', None,  # None: a directory of that name
+], ids=["truncated", "a-list", "not-utf8", "solids-a-list", "two-numbers", "zero-quaternion", "infinite", "not-a-pose",
+        "a-directory"])
+@pytest.mark.parametrize("target", ["lmo", "lm"])
+def test_a_malformed_model_file_stops_the_run_at_the_restore(tmp_path, content, target):
+    """It ended in an internal error (exit 4, no report) in the IR executor: now both the IR and the LM
+    stop at the RESTAURATION-BASE (CHARGER) with what is wrong with the file, and the report says so."""
+    import json
+
+    from lmobj.compiler.cli import lmobj_main
+
+    shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path)
+    program = tmp_path / "p.lmo"
+    program.write_text(AA + '(RESTAURATION-BASE "m.lmm")\n(FIN-GEO)\n', encoding="utf-8")
+    if content is None:
+        (tmp_path / "m.lmm").mkdir()
+    else:
+        (tmp_path / "m.lmm").write_bytes(content)
+    if target == "lm":
+        result = compile_program(program, target="lm", emit_src=True)
+        program = tmp_path / "p.lm"
+        program.write_text(result.output, encoding="utf-8")
+    report = tmp_path / "r.json"
+    assert lmobj_main(["run", str(program), "--report", str(report)]) == 3
+    failure = json.loads(report.read_text(encoding="utf-8"))["failure"]
+    assert "m.lmm" in failure["message"]
+    assert failure.get("source_line", failure["line"]) == 2
