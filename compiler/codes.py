@@ -73,6 +73,7 @@ VARIABLE_TYPE_CHANGED = "E505"
 WORLD_VALUE_NOT_CONSTANT = "E506"
 ZERO_DIRECTION = "E507"
 CONSTANT_OUT_OF_RANGE = "E508"
+DIVISION_BY_ZERO = "E509"
 
 # E6xx: world files and input files: geometry, polyhedra, declarations, reading files and where from.
 INVALID_GEOMETRY = "E601"
@@ -189,6 +190,7 @@ REGISTRY: dict[str, str] = {
     WORLD_VALUE_NOT_CONSTANT: "world values must be constants",
     ZERO_DIRECTION: "a direction that is the zero vector",
     CONSTANT_OUT_OF_RANGE: "a constant out of range",
+    DIVISION_BY_ZERO: "a division by a constant zero",
     # E6xx
     INVALID_GEOMETRY: "invalid geometry",
     FACE_OFF_PLANE: "face polygon not on its plane",

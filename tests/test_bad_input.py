@@ -273,3 +273,15 @@ def test_a_malformed_model_file_stops_the_run_at_the_restore(tmp_path, content, 
     failure = json.loads(report.read_text(encoding="utf-8"))["failure"]
     assert "m.lmm" in failure["message"]
     assert failure.get("source_line", failure["line"]) == 2
+
+
+@pytest.mark.parametrize("text, where", [
+    ("(I = (1 / 0))", "0"), ("(I = 2.0) (I = (I / (2 - 2)))", "(2 - 2)"),
+    ("(REALISER-S (r-robot (TRANSLAT (0 0 1) (Fz / 0))))", "0"),
+])
+def test_a_division_by_a_constant_zero_is_E509_at_the_divisor(tmp_path, text, where):
+    """`(1 / 0)` compiled, and every run stopped there (exit 3): it fails whatever the inputs."""
+    result = compile_text(tmp_path, AA + text)
+    assert codes(result) == ["E509"]
+    assert located(result, "E509") == (2, text.rindex(where) + 1)
+    assert result.output is None

@@ -264,7 +264,11 @@ class Lowering:
         if isinstance(e, ast.VectorLit):
             return ir.EVec(self.expr(e.x), self.expr(e.y), self.expr(e.z))
         if isinstance(e, ast.BinOp):
-            return ir.EBin(e.op, self.expr(e.left), self.expr(e.right))
+            right = self.expr(e.right)
+            if e.op == "/" and ir.constant(right) is not None and np.all(ir.constant(right) == 0):
+                raise error(codes.DIVISION_BY_ZERO, "division by zero: the divisor is 0 before the program runs",
+                            e.right.span, help="divide by a number that is not zero")
+            return ir.EBin(e.op, self.expr(e.left), right)
         if isinstance(e, ast.Compare):
             return ir.ECmp(e.op, self.expr(e.left), self.expr(e.right))
         if isinstance(e, ast.Not):
