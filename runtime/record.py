@@ -17,6 +17,7 @@ logged but not drawn. A viewer started by ``--spawn`` gets :func:`viewer_env` (a
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,20 @@ def _import_rerun():
     import rerun.blueprint as rrb
 
     return rr, rrb
+
+
+def _stop(viewer) -> None:
+    """Stop a viewer started in a session of its own: its launcher and the viewer binary."""
+    import signal
+
+    try:
+        os.killpg(viewer.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        viewer.wait(timeout=5)
+    except Exception:  # noqa: BLE001 - it is going away in any case
+        pass
 
 
 def viewer_env(environ=None) -> dict:
@@ -115,47 +130,78 @@ class Recorder:
         self.index = 0
         self.threshold: tuple | None = None  # (sensor, value) watched now
 
-    def _spawn_viewer(self, timeout_s: float = 8.0) -> str | None:
+    def _spawn_viewer(self, timeout_s: float = 8.0, attempts: int = 3) -> str | None:
         """Start a Rerun viewer bound to the loopback interface on a free port; its gRPC URL, or None
-        (with a warning) when it cannot start (no display, no viewer binary)."""
-        import socket
-        import subprocess
+        (with a warning) when it cannot start (no display, no viewer binary). The port is free when
+        chosen but another process may take it before the viewer binds it: a viewer that exits because
+        its address is in use is started again on another port (``attempts`` in all)."""
         import sys
-        import time
 
         if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             sys.stderr.write("lmobj run: warning: no display for a live viewer (DISPLAY is not set); the run "
                              "goes on — record it with --rerun FILE and open it with `rerun FILE`\n")
             return None
+        why = ""
+        for _ in range(attempts):
+            url, why = self._start_viewer(timeout_s)
+            if url is not None or why != "address in use":
+                return url
+        sys.stderr.write(f"lmobj run: warning: the Rerun viewer found no free port in {attempts} tries; "
+                         "the run goes on without it\n")
+        return None
+
+    def _start_viewer(self, timeout_s: float) -> tuple[str | None, str]:
+        """One try of :meth:`_spawn_viewer`: (the URL, "") or (None, why). The viewer is ours only when
+        its log says that it listens on the port given: rerun-sdk 0.46's viewer, finding the port taken,
+        logs "already listening … Assuming it's a Rerun Viewer" and streams to whatever holds it —
+        which must not get the recording. Its log goes to an unlinked temporary file (a pipe would
+        block a viewer that logs much, or break when this process ends while the viewer stays open),
+        read without moving the viewer's write offset. The viewer runs in a session of its own: it
+        stays open after the run, and stopping it stops the viewer binary, not only its launcher."""
+        import socket
+        import subprocess
+        import sys
+        import tempfile
+        import time
+
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
-        env = viewer_env()
-        try:
-            self.viewer = subprocess.Popen([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", "--port", str(port)],
-                                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        except OSError as e:
-            sys.stderr.write(f"lmobj run: warning: no live viewer ({e}); the run goes on\n")
-            return None
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if self.viewer.poll() is not None:
-                why = (self.viewer.stderr.read() or b"").decode(errors="replace").strip().splitlines()
-                sys.stderr.write("lmobj run: warning: the Rerun viewer did not start"
-                                 f"{': ' + why[-1] if why else ''}; the run goes on\n")
-                return None
-            with socket.socket() as s:
-                listening = s.connect_ex(("127.0.0.1", port)) == 0
-            if listening:
-                time.sleep(0.5)  # a viewer that cannot open its window exits just after binding
-                if self.viewer.poll() is None:
-                    return f"rerun+http://127.0.0.1:{port}/proxy"
-                continue
-            time.sleep(0.1)
+        mine = f"listening for grpc connections on 127.0.0.1:{port}"
+        with tempfile.TemporaryFile() as log:
+            try:
+                viewer = subprocess.Popen([sys.executable, "-m", "rerun", "--bind", "127.0.0.1", "--port", str(port)],
+                                          env=viewer_env(), stdout=subprocess.DEVNULL, stderr=log,
+                                          start_new_session=True)
+            except OSError as e:
+                sys.stderr.write(f"lmobj run: warning: no live viewer ({e}); the run goes on\n")
+                return None, "no viewer"
+
+            def text() -> str:
+                return os.pread(log.fileno(), 1 << 20, 0).decode(errors="replace")
+
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                said, exited = text().lower(), viewer.poll() is not None
+                if "already listening" in said:
+                    _stop(viewer)
+                    return None, "address in use"
+                if mine in said and not exited:
+                    time.sleep(0.5)  # a viewer that cannot open its window exits just after binding
+                    if viewer.poll() is None:
+                        self.viewer = viewer
+                        return f"rerun+http://127.0.0.1:{port}/proxy", ""
+                    continue
+                if exited:
+                    last = [re.sub(r"\x1b\[[0-9;]*m", "", ln).strip() for ln in text().splitlines() if ln.strip()]
+                    sys.stderr.write("lmobj run: warning: the Rerun viewer did not start"
+                                     f"{': ' + last[-1][-300:] if last else ''}; the run goes on\n")
+                    return None, "exited"
+                time.sleep(0.05)
+            _stop(viewer)
         sys.stderr.write(f"lmobj run: warning: the Rerun viewer did not listen on port {port} in time; "
                          "the run goes on without it\n")
-        self.viewer.terminate()
-        return None
+        return None, "timeout"
 
     # -- static scene ----------------------------------------------------------------------------
     def start(self, ex, features=()) -> None:

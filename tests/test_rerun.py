@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -225,3 +226,69 @@ def test_the_spawned_viewer_is_told_to_send_nothing(tmp_path):
                        text=True, timeout=120)
     assert "Analytics disabled on CI" in p.stdout + p.stderr, p.stdout + p.stderr
     assert not list(home.rglob("analytics.json"))
+
+
+FAKE_VIEWER = r'''
+import socket, sys, time
+port, role = int(sys.argv[sys.argv.index("--port") + 1]), sys.argv[1]
+if role == "taken":  # what rerun-sdk 0.46's viewer says when the port is held by another process
+    sys.stderr.write("INFO rerun::commands::entrypoint: A process is already listening at this address. "
+                     "Assuming it's a Rerun Viewer.\n")
+    sys.stderr.flush()
+    time.sleep(60)
+s = socket.socket()
+s.bind(("127.0.0.1", port))
+s.listen()
+sys.stderr.write(f"INFO re_grpc_server: Listening for gRPC connections on 127.0.0.1:{port}.\n")
+sys.stderr.flush()
+if role == "no-window":
+    time.sleep(0.1)
+    sys.stderr.write("Error: winit EventLoopError: neither WAYLAND_DISPLAY nor DISPLAY is set.\n")
+    sys.exit(1)
+time.sleep(60)
+'''
+
+
+@pytest.mark.parametrize("roles, expected", [
+    (["taken", "ours"], "ours on the second port"), (["taken", "taken", "taken"], "none"),
+    (["no-window"], "none"),
+])
+def test_the_viewer_is_ours_or_none(tmp_path, monkeypatch, capsys, roles, expected):
+    """The port chosen for --spawn may be taken before the viewer binds it; rerun-sdk's viewer then
+    streams to whatever holds it. Such a viewer is stopped and another started on another port; the
+    URL is given only when the viewer says that it listens on its port."""
+    import subprocess
+
+    from lmobj.runtime.record import Recorder
+
+    fake = tmp_path / "fake_viewer.py"
+    fake.write_text(FAKE_VIEWER, encoding="utf-8")
+    started, real = [], subprocess.Popen
+
+    def popen(cmd, **kw):
+        assert cmd[1:3] == ["-m", "rerun"] and kw.get("start_new_session")
+        p = real([sys.executable, str(fake), roles[len(started)], *cmd[3:]], **kw)
+        started.append((p, int(cmd[cmd.index("--port") + 1])))
+        return p
+
+    monkeypatch.setattr(subprocess, "Popen", popen)
+    monkeypatch.setenv("DISPLAY", ":99")
+    recorder = object.__new__(Recorder)
+    recorder.viewer = None
+    url = recorder._spawn_viewer(timeout_s=5.0)
+    try:
+        assert len(started) == len(roles)
+        for p, _ in started[:-1]:
+            assert p.poll() is not None, "a viewer that is not ours is stopped"
+        if expected == "none":
+            assert url is None and recorder.viewer is None
+            assert "warning" in capsys.readouterr().err
+            assert started[-1][0].poll() is not None
+        else:
+            assert url == f"rerun+http://127.0.0.1:{started[-1][1]}/proxy"
+            assert recorder.viewer is started[-1][0] and recorder.viewer.poll() is None
+    finally:
+        for p, _ in started:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
