@@ -324,6 +324,7 @@ class Controller:
         started (a contact it moves away from), stops the program, as an industrial controller's
         collision detection does; so does a move that ends away from its target (it was blocked)."""
         if q_goal is not None:
+            self._within_limits(q_goal)
             waypoints = [self.q_cmd, q_goal]
         else:
             targets = [setpoint(t) for t in targets]
@@ -347,6 +348,17 @@ class Controller:
             self.sim.step(SETTLE)
             self._collision(self.sense(), start)
         self._arrived()
+
+    def _within_limits(self, q) -> None:
+        """A joint goal (DEPLACER-AXES, DEPLACER-AXE, an IR MoveJoints) within the robot's joint limits,
+        else the program stops: an LM or IR file may hold any number (the compiler checks its own, E402)."""
+        arm = self.arm
+        q = np.asarray(q, float)
+        for i, (v, lo, hi, kind) in enumerate(zip(q, arm.lower, arm.upper, arm.types), start=1):
+            if not (math.isfinite(v) and lo - 1e-9 <= v <= hi + 1e-9):
+                scale, unit = (1000.0, " mm") if kind == "prismatic" else (180.0 / math.pi, "°")
+                raise self.failure(f"axis {i} to {v * scale:g}{unit} is outside its limits "
+                                   f"[{lo * scale:g}{unit}, {hi * scale:g}{unit}]")
 
     def _collision(self, w: np.ndarray, start: float) -> None:
         force = float(np.linalg.norm(w[:3]))

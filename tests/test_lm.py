@@ -5,6 +5,7 @@ interpreter's own faults stop a run at the statement."""
 from __future__ import annotations
 
 import random
+import shutil
 import re
 import subprocess
 import sys
@@ -436,3 +437,33 @@ def _close(a, b) -> bool:
     if isinstance(a, float) or isinstance(b, float):
         return abs(a - b) <= 1e-9
     return a == b
+
+
+@pytest.mark.parametrize("target", ["lm", "ir"])
+def test_joint_goals_outside_the_limits_stop_the_run(target, tmp_path):
+    """An LM or IR file may hold any joint coordinates (the compiler checks its own, E402): -1e9° on an
+    axis made a 109 GiB trajectory (MemoryError, exit 4), 100000° a run that never ended."""
+    import json
+
+    from lmobj.compiler.cli import lmobj_main
+
+    program = EXAMPLES / "bas-niveau" / "bas-niveau.lmo"
+    shutil.copytree(program.parent, tmp_path / "b")
+    program = tmp_path / "b" / program.name
+    r = compile_program(program, target=target, emit_src=True)
+    if target == "lm":
+        text = r.output.replace("DEPLACER-AXES A 0.000000, 20.000000, 95.000000,",
+                                "DEPLACER-AXES A 0.000000, 20.000000, 1e9,", 1)
+    else:
+        doc = json.loads(r.output)
+        moves = [n for n in doc["instructions"] if n.get("node") == "MoveJoints" and n["joints_deg"][2] == 95.0]
+        moves[0]["joints_deg"][2] = 1e9
+        text = json.dumps(doc)
+    assert text != r.output
+    path = tmp_path / "b" / ("p.lm" if target == "lm" else "p.json")
+    path.write_text(text, encoding="utf-8")
+    report = tmp_path / "r.json"
+    assert lmobj_main(["run", str(path), "--report", str(report)]) == 3
+    failure = json.loads(report.read_text(encoding="utf-8"))["failure"]
+    assert "axis 3 to 1e+09° is outside its limits [-150°, 150°]" in failure["message"]
+    assert failure.get("source_line", failure["line"]) == 7
