@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, example_programs
+from conftest import EXAMPLES, example_programs, sampled
 from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.diagnostics import Diagnostics
 from lmobj.compiler.pipeline import compile_program
@@ -467,3 +467,29 @@ def test_joint_goals_outside_the_limits_stop_the_run(target, tmp_path):
     failure = json.loads(report.read_text(encoding="utf-8"))["failure"]
     assert "axis 3 to 1e+09° is outside its limits [-150°, 150°]" in failure["message"]
     assert failure.get("source_line", failure["line"]) == 7
+
+
+EDGE_NUMBERS = ["0", "-0", "1e9", "-1e9", "1e-300", "360", "-1", "2", "0.5", "1000", "100000", "-5", "1e-9"]
+LM_NUMBER = re.compile(r"(?<![A-Za-z_\d.])-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
+RUN_MUTANTS = [(p.stem, seed) for p in (ANNEXE, EXAMPLES / "goujon" / "goujon.lmo", EXAMPLES / "cube" / "cube.lmo",
+                                         EXAMPLES / "bas-niveau" / "bas-niveau.lmo") for seed in range(10)]
+
+
+@pytest.mark.parametrize("stem, seed", sampled(RUN_MUTANTS, lambda v: v[1] == 0), ids=lambda v: str(v))
+def test_lm_files_with_numbers_changed_run_to_an_outcome(stem, seed, tmp_path):
+    """An LM file is a user's to edit: one to three numbers of the statements changed to edge values
+    (0, ±1e9, 1e-300, 100000, …) and run. It ends as a run does — to its end (0), a diagnostic (1), a
+    failure at a line (3) — never an internal error (4) or a run without end (joint goals of ±1e9°
+    did both)."""
+    from lmobj.compiler.cli import lmobj_main
+
+    program = next(p for p in example_programs() if p.stem == stem)
+    shutil.copytree(program.parent, tmp_path / "x")
+    text = compile_program(tmp_path / "x" / program.name, target="lm", emit_src=True).output
+    rng = random.Random(f"{stem}-{seed}")
+    spots = [m for m in LM_NUMBER.finditer(text) if m.start() > text.index("DEBUT")]
+    for m in sorted(rng.sample(spots, rng.randint(1, 3)), key=lambda m: -m.start()):
+        text = text[:m.start()] + rng.choice(EDGE_NUMBERS) + text[m.end():]
+    path = tmp_path / "x" / "mutant.lm"
+    path.write_text(text, encoding="utf-8")
+    assert lmobj_main(["run", str(path), "--report", str(tmp_path / "r.json")]) in (0, 1, 3)
