@@ -350,10 +350,11 @@ class _Checker:
         spline = clamped_spline(s, pts)
         coarse = np.linspace(0.0, 1.0, 16 * (len(pts) - 1) + 1)
         R, t = self.arm.fk_batch(spline(coarse))
-        steps = np.maximum(1, np.ceil(_travels(R, t, radius) / SWEEP_STEP_MM)).astype(int)
-        fine = np.concatenate([[0.0]] + [np.linspace(coarse[i], coarse[i + 1], k + 1)[1:] for i, k in enumerate(steps)])
-        if len(fine) > MAX_SAMPLES:
-            fine = np.linspace(0.0, 1.0, MAX_SAMPLES)
+        steps = np.maximum(1.0, np.ceil(_travels(R, t, radius) / SWEEP_STEP_MM))
+        if float(steps.sum()) + 1 > MAX_SAMPLES:  # capped before the samples are made (a 1e9 mm part: 2e8)
+            return self.arm.fk_batch(spline(np.linspace(0.0, 1.0, MAX_SAMPLES)))
+        fine = np.concatenate([[0.0]] + [np.linspace(coarse[i], coarse[i + 1], int(k) + 1)[1:]
+                                         for i, k in enumerate(steps)])
         return self.arm.fk_batch(spline(fine))
 
     def sweep(self, n: ir.Motion, st: _State, samples) -> None:

@@ -128,3 +128,28 @@ def test_deep_expressions_in_lowering_are_E017_with_a_span(tmp_path):
     result = _compile(tmp_path, text)
     assert not result.internal_error
     assert all(d.span is not None for d in result.diagnostics), [(d.code, d.message) for d in result.diagnostics]
+
+
+def test_a_huge_part_samples_its_sweeps_within_the_cap(tmp_path, monkeypatch):
+    """The fuzz campaign's slowest inputs (5–6 s): a movable box 1e9 mm long. The sweep's step count
+    (one sample per 2 mm of its travel) reached 2e8 before the cap on samples applied; now no sample
+    array is longer than the cap."""
+    import numpy as np
+
+    from lmobj.compiler.static_checks import MAX_SAMPLES
+
+    world = (EXAMPLES / "annexe-a" / "annexe-a.lmw").read_text(encoding="utf-8")
+    assert "(BOITE corps (DIMENSIONS 40 40 40))" in world
+    (tmp_path / "annexe-a.lmw").write_text(world.replace("(BOITE corps (DIMENSIONS 40 40 40))",
+                                                         "(BOITE corps (DIMENSIONS 1e9 40 40))"), encoding="utf-8")
+    path = tmp_path / "simplifie.lmo"
+    shutil.copy(EXAMPLES / "annexe-a" / "simplifie.lmo", path)
+    longest, linspace = [0], np.linspace
+
+    def counted(start, stop, num=50, *args, **kw):
+        longest[0] = max(longest[0], int(num))
+        return linspace(start, stop, num, *args, **kw)
+    monkeypatch.setattr(static_checks.np, "linspace", counted)
+    result = compile_program(path, target="lm")
+    assert "E952" in [d.code for d in result.diagnostics]  # the 1e9 mm cube goes through the corner
+    assert 0 < longest[0] <= MAX_SAMPLES + 1
