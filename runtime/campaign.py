@@ -140,7 +140,9 @@ def run_job(job: Job, sweep: bool = False) -> dict:
                 "failure": {"message": f"internal error: {type(e).__name__}: {e}"}, "errors": {},
                 "sim_time_s": None, "wall_time_s": round(time.perf_counter() - started, 3)}
     entry = trial_entry(report, job, _worker["targets"])
-    if path is not None:
+    if recorder is not None and recorder.error is not None:  # the trial stands; its recording does not
+        entry["recording_error"] = str(recorder.error)
+    elif path is not None:
         entry["recording"] = str(path)
     return entry
 
@@ -249,8 +251,9 @@ class UsageProblem(Exception):
 
 def _merge_recording(entries: dict, rerun: dict) -> None:
     original = entries[rerun["index"]]
-    if "recording" in rerun:
-        original["recording"] = rerun["recording"]
+    for key in ("recording", "recording_error"):
+        if key in rerun:
+            original[key] = rerun[key]
     same = (rerun.get("outcome"), (rerun.get("failure") or {}).get("line")) == \
         (original.get("outcome"), (original.get("failure") or {}).get("line"))
     if not same:

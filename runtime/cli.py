@@ -399,8 +399,13 @@ def _one(args, loaded):
             report = Report(loaded.name, status="interrupted", interrupted={"signal": signal_name(e)})
         report.input = loaded.kind
     finally:
-        if recorder is not None:
-            recorder.close()
+        recording_error = None
+        if recorder is not None:  # a recording that could not be written: the report and the history
+            try:                  # are written all the same, then the error is reported
+                recorder.close()
+            except OSError:
+                pass
+            recording_error = recorder.error
     inputs = [("program", args.file), ("world file", args.world), ("world file", loaded.world_path)]
     try:
         if args.report is not None:
@@ -408,9 +413,13 @@ def _one(args, loaded):
         if args.history is not None:
             _write(args.history, format_history(report.history), inputs)
     except OSError as e:
-        if interruption is None:
+        if interruption is None and recording_error is None:
             raise
         sys.stderr.write(f"lmobj run: error: {e}\n")
+    if recording_error is not None:
+        if interruption is None:
+            raise recording_error
+        sys.stderr.write(f"lmobj run: error: {recording_error}\n")
     if interruption is not None:
         interruption.where = _where_interrupted(report)
         raise interruption
@@ -596,6 +605,9 @@ def _campaign(args, loaded) -> int:
         recorded = [e["recording"] for e in entries if e.get("recording")]
         if recorded:
             text += f"recorded {len(recorded)} failed trial{'s' * (len(recorded) != 1)} in {args.rerun_failures}\n"
+        for e in entries:
+            if e.get("recording_error"):
+                sys.stderr.write(f"lmobj run: error: trial {e['index']}: {e['recording_error']}\n")
         sys.stdout.write(text)
         sys.stdout.flush()
     if any(e["outcome"] == "error" for e in entries):

@@ -36,6 +36,24 @@ def _import_rerun():
     return rr, rrb
 
 
+def _soft(method):
+    """A recorder call during the run: once the SDK fails (its file writer stopped: a full disk, an I/O
+    error) the recording is given up — its temporary file removed, :attr:`Recorder.error` set, the
+    command line reporting it after the run — and the run goes on; nothing more is recorded."""
+    import functools
+
+    @functools.wraps(method)
+    def call(self, *args, **kw):
+        if self.error is not None or self.closed:
+            return None
+        try:
+            return method(self, *args, **kw)
+        except RuntimeError as e:
+            self._give_up(e)
+            return None
+    return call
+
+
 def _stop(viewer) -> None:
     """Stop a viewer started in a session of its own: its launcher and the viewer binary."""
     import signal
@@ -108,7 +126,9 @@ class Recorder:
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id or name)
         self.rec.set_log_time_enabled(False)  # the timelines are sim_time and instruction only
         self.closed = False
+        self.error: OSError | None = None  # why the recording could not be written (close)
         self.output = None
+        self.path = path
         if path is not None:  # a temporary file, renamed over ``path`` by close()
             from lmobj.compiler.files import Replacement
 
@@ -121,7 +141,10 @@ class Recorder:
                 if url is not None:
                     sinks.append(rr.GrpcSink(url))
             if sinks:
-                self.rec.set_sinks(*sinks)
+                try:
+                    self.rec.set_sinks(*sinks)
+                except RuntimeError as e:  # the file cannot be written (/dev/full): before the run
+                    raise OSError(f"cannot write the recording {path}: {e}") from None
         except BaseException:
             if self.output is not None:
                 self.output.discard()
@@ -204,6 +227,7 @@ class Recorder:
         return None, "timeout"
 
     # -- static scene ----------------------------------------------------------------------------
+    @_soft
     def start(self, ex, features=()) -> None:
         """The layout and the static scene; ``features``: the names of the features to draw on their
         solids (with those given to the recorder), which the 3D view frames with the moving parts."""
@@ -318,6 +342,7 @@ class Recorder:
     def _append(self, key: str, value) -> None:
         self._buf.setdefault(key, []).append(value)
 
+    @_soft
     def step(self, ex) -> None:
         t = ex.sim.time
         self._append("t", t)
@@ -367,6 +392,7 @@ class Recorder:
             rec.log(f"world/tool_path/{self.index:04d}", rr.LineStrips3D([path_pts], colors=[[255, 220, 0]]))
 
     # -- instructions ------------------------------------------------------------------------------
+    @_soft
     def begin(self, ex, record, text: str, threshold, ghosts: dict) -> None:
         """An instruction starts: ``threshold`` (sensor, value) is plotted with the forces while it runs,
         ``ghosts`` (name -> pose: the tool and the solids) are where the compiler's model says it ends."""
@@ -385,11 +411,13 @@ class Recorder:
             elif name in self.movable:
                 self._pose(f"world/ghost/{_part(name)}", pose)
 
+    @_soft
     def target(self, ex, ghosts: dict) -> None:
         """A target computed at run time (a RuntimeSolve, an LM target): the ghost of the tool there, and
         of what it carries."""
         self._ghosts(ex, ghosts)
 
+    @_soft
     def end(self, ex, record, text: str, failure: str | None = None) -> None:
         self._flush_steps()
         rr, rec = self.rr, self.rec
@@ -409,6 +437,18 @@ class Recorder:
                                                level=rr.TextLogLevel.WARN if record.outcome == "failed"
                                                else rr.TextLogLevel.INFO))
 
+    def _failure(self, e: RuntimeError) -> OSError:
+        where = f" {self.path}" if self.path is not None else ""
+        return OSError(f"cannot write the recording{where}: Rerun's file writer stopped ({e}; its own message "
+                       "above says why: a full disk?); no recording was written")
+
+    def _give_up(self, e: RuntimeError) -> None:
+        self.error = self._failure(e)
+        try:
+            self.close(keep=False)
+        except (OSError, RuntimeError):
+            pass
+
     def close(self, keep: bool = True) -> None:
         """The recording's end, once: the stream flushed and closed, then its file renamed onto the
         path given (so that a recording is whole or absent, an interrupted run's too), or removed
@@ -419,6 +459,10 @@ class Recorder:
         try:
             self.rec.flush()
             self.rec.disconnect()
+        except RuntimeError as e:  # the SDK's file writer stopped: a full disk, an I/O error
+            keep = False
+            self.error = self._failure(e)
+            raise self.error from None
         except BaseException:
             keep = False
             raise
@@ -428,6 +472,7 @@ class Recorder:
             elif self.output is not None:
                 self.output.discard()
 
+    @_soft
     def finish(self, ex, report) -> None:
         """Final poses (after the last settle, or at an interruption) and the outcome; closes the
         recording."""
@@ -451,4 +496,7 @@ class Recorder:
             f = report.failure
             rec.log("log/instructions", rr.TextLog(f"failed at line {f['line']}: {f['instr']}: {f['message']}",
                                                    level=rr.TextLogLevel.ERROR))
-        self.close()
+        try:
+            self.close()
+        except OSError:  # the run's outcome stands; the command line reports ``self.error`` after it
+            pass

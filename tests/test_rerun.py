@@ -292,3 +292,33 @@ def test_the_viewer_is_ours_or_none(tmp_path, monkeypatch, capsys, roles, expect
             if p.poll() is None:
                 p.kill()
                 p.wait()
+
+
+@pytest.mark.parametrize("failing", ["flush", "send_columns"])
+def test_a_recording_that_cannot_be_written_leaves_the_run_and_its_report(tmp_path, monkeypatch, capsys, failing):
+    """A full disk stopped the SDK's file writer: the flush at the end (or a send during the run) raised
+    a RuntimeError, an internal error (exit 4) with no report. Now the run goes on, the report is
+    written, no recording nor temporary file is left, and the error says so (exit 1)."""
+    import json
+
+    from lmobj.compiler.cli import lmobj_main
+
+    def fail(self, *args, **kw):
+        raise RuntimeError("File-writer thread shut down prematurely")
+    monkeypatch.setattr(rr.RecordingStream, failing, fail)
+    out, report = tmp_path / "x.rrd", tmp_path / "r.json"
+    assert lmobj_main(["run", str(EX / "cube" / "cube.lmo"), "--rerun", str(out), "--report", str(report)]) == 1
+    err = capsys.readouterr().err
+    assert f"cannot write the recording {out}" in err and "Traceback" not in err and "internal error" not in err
+    assert json.loads(report.read_text(encoding="utf-8"))["status"] == "ok"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
+def test_a_recording_onto_a_full_device_is_refused_before_the_run(capsys):
+    from lmobj.compiler.cli import lmobj_main
+
+    assert lmobj_main(["run", str(EX / "cube" / "cube.lmo"), "--rerun", "/dev/full"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot write the recording /dev/full" in err and "No space left on device" in err
+    assert "internal error" not in err
