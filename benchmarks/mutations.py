@@ -59,6 +59,20 @@ MUTATIONS = (
     Mutation("a contact threshold with the wrong sign", "compiler/lowering/contacts.py",
              "threshold = FORCE if seek[k_axis] < 0 else -FORCE", "threshold = FORCE if seek[k_axis] > 0 else -FORCE",
              (INVARIANTS, "-k", "reaction or approach")),
+    Mutation("setpoints taken at full precision", "runtime/controller.py",
+             "    t = np.round(np.asarray(pose.t, float), SETPOINT_DECIMALS[0]) + 0.0\n"
+             "    q = np.round(matrix_to_quaternion(pose.R), SETPOINT_DECIMALS[1])\n"
+             "    return Pose(quaternion_to_matrix(q), t)",
+             "    return pose", ("tests/test_conformance.py", "-k", "setpoints")),
+    Mutation("the LM writes 6 decimals, not the IR's", "targets/lm.py",
+             'DECIMALS = 10  # as the IR JSON\'s (targets/ir.py)', "DECIMALS = 6",
+             ("tests/test_lower.py", "-k", "thesis_functions or radians")),
+    Mutation("joint goals outside the limits accepted", "runtime/controller.py",
+             "            self._within_limits(q_goal)\n", "",
+             ("tests/test_lm.py", "-k", "outside_the_limits")),
+    Mutation("a division by a constant zero compiles", "compiler/lowering/context.py",
+             'if e.op == "/" and ir.constant(right) is not None', 'if False and ir.constant(right) is not None',
+             ("tests/test_bad_input.py", "-k", "E509")),
 )
 
 
