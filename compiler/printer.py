@@ -284,6 +284,10 @@ def _world_form(f: ast.WorldForm) -> str:
         return head + "".join("\n  " + _robot_item(i) for i in f.items) + ")"
     if isinstance(f, ast.WIncertitude):
         return f"(INCERTITUDE {atom(f.position)} {atom(f.angle)})"
+    if isinstance(f, ast.WLoopBound):
+        return f"(TANTQUE-MAX {atom(f.value)})"
+    if isinstance(f, ast.WCollision):
+        return f"(SEUIL-COLLISION {atom(f.value)})"
     if isinstance(f, ast.WConfig):
         return f"(CONFIG {f.name.text} (" + " ".join(atom(v) for v in f.values) + "))"
     return _declaration(f)

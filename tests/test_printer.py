@@ -38,6 +38,15 @@ def test_examples_round_trip(path):
     assert fmt(reparse(printed, parse)) == printed  # the canonical form is a fixed point
 
 
+def test_world_settings_round_trip():
+    """TANTQUE-MAX and SEUIL-COLLISION were printed as declarations (an AttributeError: they have no name)."""
+    text = "(TANTQUE-MAX 5)\n(SEUIL-COLLISION 40)\n(INCERTITUDE 1 2)\n"
+    original = reparse(text, parse_world)
+    printed = format_world(original)
+    assert printed == text
+    assert reparse(printed, parse_world) == original
+
+
 # -- generated programs ----------------------------------------------------------------------------
 
 def _is_name(text: str) -> bool:
