@@ -861,11 +861,18 @@ class _WorldBuilder:
         object.__setattr__(f, "segment", np.array([a, b]))
 
     def _face_from_edges(self, f: Feature, d: ast.WFace) -> None:
+        assert d.edges is not None and f.vector is not None  # a FACE with ARETES has its normal
         edges = [self._local(f.solid, n, frozenset({Kind.ARETE}), "an edge") for n in d.edges]
         if len(edges) < 3:
             raise self._error(codes.INVALID_GEOMETRY, "a face needs at least 3 bounding edges", d.span)
+        segments = []
+        for e in edges:
+            assert isinstance(e, Feature)  # an ARETE
+            if e.segment is None:
+                return  # an edge whose ends were in error (reported with the edge)
+            segments.append(e.segment)
         # Chain the edges into a loop.
-        segs = [list(e.segment) for e in edges]
+        segs = [list(s) for s in segments]
         loop = [segs[0][0], segs[0][1]]
         rest = segs[1:]
         while rest:

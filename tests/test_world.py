@@ -147,6 +147,11 @@ def test_concat_names_frames():
     ("(SOLIDE a (FACE f (0 0 0) (0 0 1) (ARETES e1 e2 e3)) (ARETE e1 (0 0 0) (1 0 0)) (ARETE e2 (1 0 0) (0 1 0)) "
      "(ARETE e3 (0 1 0) (0 0 1)))", "E602"),
     ("(SOLIDE a (ARETE e s1 (1 0 0)))", "E101"),
+    # an edge in error that bounds a face: its error only (the face's edges were read as None: E999)
+    ("(SOLIDE a (FACE f (0 0 0) (0 0 1) (ARETES e1 e2 e3)) (ARETE e1 (0 0 0) (0 0 0)) (ARETE e2 (1 0 0) (0 1 0)) "
+     "(ARETE e3 (0 1 0) (0 0 0)))", "E601"),
+    ("(SOLIDE a (FACE f (0 0 0) (0 0 1) (ARETES e1 e2 e3)) (ARETE e1 s9 (1 0 0)) (ARETE e2 (1 0 0) (0 1 0)) "
+     "(ARETE e3 (0 1 0) (0 0 0)))", "E101"),
     ("(INCERTITUDE -1 1)", "E601"),
 ])
 def test_invalid_worlds(text, code):
