@@ -52,6 +52,7 @@ def entity_ref(e) -> ir.EntityRef:
 def geo_of_ref(ref: ir.EntityRef, side: str, owner2world: Pose) -> Geo:
     """An IR entity reference in world coordinates, its solid at ``owner2world`` (as :func:`geo`)."""
     if ref.kind == "frame":
+        assert ref.quaternion is not None  # a frame's orientation (the IR reader requires it)
         frame = Pose.from_quaternion(ref.quaternion)
         return Geo(ref.name, "frame", False, side, owner2world.apply(ref.point),
                    rotation=owner2world.R @ frame.R)

@@ -270,6 +270,13 @@ class _Reader:
             raise FormatError("a zero quaternion")
         return Pose.from_quaternion(q / np.linalg.norm(q), self.vec(p["position"]))
 
+    def given_pose(self, p, what: str) -> Pose:
+        """A pose that may not be null (``what`` it is, for the message)."""
+        pose = self.pose(p)
+        if pose is None:
+            raise FormatError(f"{self.where}: {what} is null")
+        return pose
+
     def sensor(self, s) -> int:
         if s not in ir.SENSORS:
             raise FormatError(f"{s!r} is not a sensor ({', '.join(ir.SENSORS)})")
@@ -321,6 +328,10 @@ class _Reader:
         kind = e["kind"]
         if kind not in ("point", "line", "axis", "plane", "frame", "vector"):
             raise FormatError(f"unknown entity kind {kind!r}")
+        if kind in ("line", "axis", "plane") and e.get("direction") is None:
+            raise FormatError(f"{kind} {e.get('name')!r} has no direction")
+        if kind == "frame" and e.get("quaternion") is None:
+            raise FormatError(f"frame {e.get('name')!r} has no quaternion")
         return ir.EntityRef(str(e["name"]), None if e["solid"] is None else str(e["solid"]), kind, bool(e["real"]),
                             self.vec(e["point"]), None if e.get("direction") is None else self.vec(e["direction"]),
                             None if e.get("quaternion") is None else self.vec(e["quaternion"], 4),
@@ -369,9 +380,10 @@ class _Reader:
                 (str(n), self.pose(p)) for n, p in after.items()))
         if kind == "MoveFrame":
             return ir.MoveFrame(
-                frame=str(d["frame"]), frame_in_tool=self.pose(d["frame_in_tool"]), relative=self.pose(d["relative"]),
-                target=self.pose(d["target"]), mode=str(d["mode"]), speed=self.num(d["speed"]),
-                via=tuple(self.pose(p) for p in d["via"]), guards=tuple(self.guard(g) for g in d["guards"]),
+                frame=str(d["frame"]), frame_in_tool=self.given_pose(d["frame_in_tool"], "frame_in_tool"),
+                relative=self.pose(d["relative"]), target=self.pose(d["target"]), mode=str(d["mode"]),
+                speed=self.num(d["speed"]), via=tuple(self.given_pose(p, "a via pose") for p in d["via"]),
+                guards=tuple(self.guard(g) for g in d["guards"]),
                 target_frame=d.get("target_frame"), target_frame_pose=self.pose(d.get("target_frame_pose")),
                 relations=tuple(self.relation(r) for r in d["relations"]), anchor=d.get("anchor"),
                 anchor_pose=self.pose(d.get("anchor_pose")), **kw)

@@ -90,6 +90,38 @@ def test_an_ir_file_that_breaks_an_invariant_is_refused(tmp_path):
         load(json.dumps(data), str(tmp_path / "simplifie.json"))
 
 
+@pytest.mark.parametrize("break_it, message", [
+    (lambda d: _first(d, "MoveFrame").update(frame_in_tool=None), "frame_in_tool is null"),
+    (lambda d: _first(d, "MoveFrame").update(via=[None]), "a via pose is null"),
+    (lambda d: d["instructions"].append(_verify({"name": "cube.r-prise", "solid": "cube", "kind": "frame",
+                                                 "real": False, "point": [0, 0, 25]})),
+     "frame 'cube.r-prise' has no quaternion"),
+    (lambda d: d["instructions"].append(_verify({"name": "table.dessus", "solid": "table", "kind": "plane",
+                                                 "real": True, "point": [0, 0, 20]})),
+     "plane 'table.dessus' has no direction"),
+], ids=["frame_in_tool", "via", "frame quaternion", "plane direction"])
+def test_an_ir_file_without_a_pose_or_a_direction_that_a_run_needs_is_refused(tmp_path, break_it, message):
+    """Before, these read back and the run ended in an internal error (a None pose or quaternion)."""
+    from lmobj.targets.ir import FormatError, load
+
+    r = compile_program(EXAMPLES / "cube" / "cube.lmo", target="ir", out_dir=tmp_path)
+    assert r.ok, r.diagnostics
+    data = json.loads(r.output)
+    break_it(data)
+    with pytest.raises(FormatError, match=message):
+        load(json.dumps(data), str(tmp_path / "cube.json"))
+
+
+def _first(data: dict, kind: str) -> dict:
+    return next(n for n in data["instructions"] if n["node"] == kind)
+
+
+def _verify(entity: dict) -> dict:
+    return {"node": "Verify", "instr": "VRF-SITUATION", "line": None, "column": None, "span": None,
+            "test": {"verify": [{"relation": "(a SUR b)", "mover": entity, "fixed": entity}], "tol_mm": 1.0,
+                     "tol_rad": 0.01}}
+
+
 def test_the_compiler_verifies_what_it_lowers(monkeypatch):
     """A lowering that made a broken node is an internal error (E999), not an output."""
     from lmobj.compiler import lowering
