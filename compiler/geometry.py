@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,27 +26,31 @@ class Pose:
         return Pose(np.eye(3), np.zeros(3))
 
     @staticmethod
-    def from_translation(t) -> Pose:
+    def from_translation(t: ArrayLike) -> Pose:
+        """No rotation; ``t``: (3,) mm."""
         return Pose(np.eye(3), np.asarray(t, dtype=float).reshape(3))
 
     @staticmethod
-    def from_quaternion(q, t=(0.0, 0.0, 0.0)) -> Pose:
-        """``q`` = (w, x, y, z), normalised here; raises ``ValueError`` if it is (nearly) zero."""
+    def from_quaternion(q: ArrayLike, t: ArrayLike = (0.0, 0.0, 0.0)) -> Pose:
+        """``q``: (4,) = (w, x, y, z), normalised here; raises ``ValueError`` if it is (nearly) zero.
+        ``t``: (3,) mm."""
         return Pose(quaternion_to_matrix(q), np.asarray(t, dtype=float).reshape(3))
 
     @staticmethod
-    def from_axis_angle(axis, angle: float, t=(0.0, 0.0, 0.0)) -> Pose:
-        """Rotation of ``angle`` radians about unit-normalised ``axis`` (right-hand rule)."""
+    def from_axis_angle(axis: ArrayLike, angle: float, t: ArrayLike = (0.0, 0.0, 0.0)) -> Pose:
+        """Rotation of ``angle`` radians about unit-normalised ``axis`` (3,) (right-hand rule), then
+        translation ``t`` (3,) mm."""
         return Pose(axis_angle_to_matrix(axis, angle), np.asarray(t, dtype=float).reshape(3))
 
     def matrix(self) -> np.ndarray:
-        """The 4×4 homogeneous matrix."""
+        """The (4, 4) homogeneous matrix (translation in mm)."""
         m = np.eye(4)
         m[:3, :3] = self.R
         m[:3, 3] = self.t
         return m
 
     def quaternion(self) -> np.ndarray:
+        """The rotation as a unit quaternion (4,) = (w, x, y, z), ``w >= 0``."""
         return matrix_to_quaternion(self.R)
 
     def orthonormalized(self) -> Pose:
@@ -58,14 +63,15 @@ class Pose:
         return Pose(R, self.t)
 
     def inverse(self) -> Pose:
+        """``B2A`` of ``A2B``."""
         return Pose(self.R.T, -self.R.T @ self.t)
 
-    def apply(self, points: np.ndarray) -> np.ndarray:
-        """Transform points, shape (3,) or (n, 3)."""
+    def apply(self, points: ArrayLike) -> np.ndarray:
+        """Transform points, shape (3,) or (n, 3), mm; the same shape back."""
         return np.asarray(points) @ self.R.T + self.t
 
-    def rotate(self, vectors: np.ndarray) -> np.ndarray:
-        """Transform directions (no translation), shape (3,) or (n, 3)."""
+    def rotate(self, vectors: ArrayLike) -> np.ndarray:
+        """Transform directions (no translation), shape (3,) or (n, 3); the same shape back."""
         return np.asarray(vectors) @ self.R.T
 
 
@@ -74,8 +80,8 @@ def concat(A2B: Pose, B2C: Pose) -> Pose:
     return Pose(B2C.R @ A2B.R, B2C.R @ A2B.t + B2C.t)
 
 
-def normalize(v, *, eps: float = 1e-12) -> np.ndarray:
-    """``v / |v|``; raises ``ValueError`` when ``|v| <= eps``."""
+def normalize(v: ArrayLike, *, eps: float = 1e-12) -> np.ndarray:
+    """``v / |v|`` (any shape, as floats); raises ``ValueError`` when ``|v| <= eps``."""
     v = np.asarray(v, dtype=float)
     n = float(np.linalg.norm(v))
     if n <= eps:
@@ -83,13 +89,15 @@ def normalize(v, *, eps: float = 1e-12) -> np.ndarray:
     return v / n
 
 
-def axis_angle_to_matrix(axis, angle: float) -> np.ndarray:
+def axis_angle_to_matrix(axis: ArrayLike, angle: float) -> np.ndarray:
+    """The (3, 3) rotation of ``angle`` radians about ``axis`` (3,), normalised here (Rodrigues)."""
     k = normalize(axis)
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
 
 
-def quaternion_to_matrix(q) -> np.ndarray:
+def quaternion_to_matrix(q: ArrayLike) -> np.ndarray:
+    """The (3, 3) rotation of ``q`` (4,) = (w, x, y, z), normalised here."""
     w, x, y, z = normalize(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -98,9 +106,9 @@ def quaternion_to_matrix(q) -> np.ndarray:
     ])
 
 
-def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) with ``w >= 0`` (Shepperd's method); for a half turn (w = 0), the first
-    non-zero of x, y, z is positive."""
+def matrix_to_quaternion(R: ArrayLike) -> np.ndarray:
+    """Unit quaternion (4,) = (w, x, y, z) of the (3, 3) rotation ``R``, with ``w >= 0`` (Shepperd's
+    method); for a half turn (w = 0), the first non-zero of x, y, z is positive."""
     m = np.asarray(R, dtype=float)
     tr = m[0, 0] + m[1, 1] + m[2, 2]
     if tr > 0:
@@ -124,8 +132,8 @@ def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
     return q  # pragma: no cover - a unit quaternion has a non-zero component
 
 
-def newell_normal(polygon: np.ndarray) -> np.ndarray:
-    """Area-weighted normal of a polygon (n, 3): its direction follows the counter-clockwise order,
+def newell_normal(polygon: ArrayLike) -> np.ndarray:
+    """Area-weighted normal (3,) of a polygon (n, 3), mm: its direction follows the counter-clockwise order,
     its length is twice the area."""
     p = np.asarray(polygon, dtype=float)
     q = np.roll(p, -1, axis=0)
@@ -139,21 +147,22 @@ def newell_normal(polygon: np.ndarray) -> np.ndarray:
 # -- points, lines and planes ----------------------------------------------------------------------
 # Lines are (point, unit direction), planes (point, unit normal), all arrays of shape (3,) in mm.
 
-def angle_between(a, b) -> float:
+def angle_between(a: np.ndarray, b: np.ndarray) -> float:
     """Angle in [0, π] between two vectors, accurate near 0 and π (atan2 of |a×b| and a·b)."""
     return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
 
 
-def perpendicular(v) -> np.ndarray:
-    """A unit vector orthogonal to ``v``, chosen deterministically: ``v × e_k`` for the world axis
+def perpendicular(v: ArrayLike) -> np.ndarray:
+    """A unit vector (3,) orthogonal to ``v`` (3,), chosen deterministically: ``v × e_k`` for the world axis
     ``e_k`` least aligned with ``v`` (the first such axis on ties)."""
     v = normalize(v)
     k = int(np.argmin(np.abs(v)))
     return normalize(np.cross(v, np.eye(3)[k]))
 
 
-def rotation_between(a, b, *, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray, float]:
-    """The smallest rotation turning unit ``a`` onto unit ``b``: (R, unit axis, angle in rad).
+def rotation_between(a: np.ndarray, b: np.ndarray, *, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray, float]:
+    """The smallest rotation turning unit ``a`` (3,) onto unit ``b`` (3,): (R (3, 3), unit axis (3,),
+    angle in rad).
 
     The axis is ``a × b``; for ``a = b`` it is ``perpendicular(a)`` with angle 0, and for ``a = -b``
     (a half turn, no smallest axis) ``perpendicular(a)`` with angle π.
@@ -170,22 +179,26 @@ def rotation_between(a, b, *, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarra
     return axis_angle_to_matrix(axis, angle), axis, angle
 
 
-def reject(v, d) -> np.ndarray:
-    """The part of ``v`` orthogonal to unit ``d``."""
+def reject(v: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The part of ``v`` (3,) orthogonal to unit ``d`` (3,)."""
     return v - np.dot(v, d) * d
 
 
-def point_line_distance(p, line_point, line_dir) -> float:
+def point_line_distance(p: np.ndarray, line_point: np.ndarray, line_dir: np.ndarray) -> float:
+    """The distance (mm) of point ``p`` to the line (``line_point``, unit ``line_dir``), all (3,)."""
     return float(np.linalg.norm(reject(p - line_point, line_dir)))
 
 
-def project_on_line(p, line_point, line_dir) -> np.ndarray:
+def project_on_line(p: np.ndarray, line_point: np.ndarray, line_dir: np.ndarray) -> np.ndarray:
+    """The foot (3,) of point ``p`` on the line (``line_point``, unit ``line_dir``), all (3,)."""
     return line_point + np.dot(p - line_point, line_dir) * line_dir
 
 
-def common_perpendicular_feet(p1, v1, p2, v2, *, eps: float = 1e-12):
-    """Feet (K1 on line 1, K2 on line 2) of the common perpendicular of two non-parallel lines;
-    ``None`` for parallel lines. For intersecting lines K1 = K2 is the intersection."""
+def common_perpendicular_feet(p1: np.ndarray, v1: np.ndarray, p2: np.ndarray, v2: np.ndarray, *,
+                              eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray] | None:
+    """Feet (K1 on line 1, K2 on line 2), each (3,), of the common perpendicular of two non-parallel lines
+    (point, unit direction); ``None`` for parallel lines. For intersecting lines K1 = K2 is the
+    intersection."""
     b = float(np.dot(v1, v2))
     denom = 1.0 - b * b
     if denom <= eps:
@@ -197,17 +210,19 @@ def common_perpendicular_feet(p1, v1, p2, v2, *, eps: float = 1e-12):
     return p1 + s * v1, p2 + u * v2
 
 
-def line_plane_intersection(p, v, q, n, *, eps: float = 1e-12):
-    """Where line (p, v) meets plane (q, n); ``None`` when they are parallel."""
+def line_plane_intersection(p: np.ndarray, v: np.ndarray, q: np.ndarray, n: np.ndarray, *,
+                            eps: float = 1e-12) -> np.ndarray | None:
+    """Where line (p, v) meets plane (q, n), all (3,): the point (3,); ``None`` when they are parallel."""
     s = float(np.dot(v, n))
     if abs(s) <= eps:
         return None
     return p + (float(np.dot(q - p, n)) / s) * v
 
 
-def plane_plane_line(p1, n1, p2, n2, *, eps: float = 1e-12):
-    """The intersection line (point, unit direction) of two planes; ``None`` when parallel. The point
-    is the one nearest to ``p1``."""
+def plane_plane_line(p1: np.ndarray, n1: np.ndarray, p2: np.ndarray, n2: np.ndarray, *,
+                     eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray] | None:
+    """The intersection line (point (3,), unit direction (3,)) of two planes (point, unit normal);
+    ``None`` when parallel. The point is the one nearest to ``p1``."""
     d = np.cross(n1, n2)
     nd = float(np.linalg.norm(d))
     if nd <= eps:
@@ -224,14 +239,15 @@ def plane_plane_line(p1, n1, p2, n2, *, eps: float = 1e-12):
     return p1 + a * n1 + b * n2, d
 
 
-def clamp_to_segment(x, a, b) -> np.ndarray:
-    """The point of segment [a, b] nearest to ``x``."""
+def clamp_to_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The point (3,) of segment [a, b] nearest to ``x``, all (3,)."""
     ab = b - a
     s = float(np.dot(x - a, ab)) / float(np.dot(ab, ab))
     return a + min(1.0, max(0.0, s)) * ab
 
 
-def nearest_point_to_line_in_plane(polygon, line_point, line_dir, plane_normal, fallback) -> np.ndarray:
+def nearest_point_to_line_in_plane(polygon: ArrayLike, line_point: np.ndarray, line_dir: np.ndarray,
+                                   plane_normal: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """The point of a planar polygon (k, 3) nearest to a line lying in the polygon's plane. When the
     line crosses the polygon every crossing point is nearest; ``fallback`` projected on the line is
     returned then (any point of the line gives the same rotation about it)."""
@@ -242,9 +258,10 @@ def nearest_point_to_line_in_plane(polygon, line_point, line_dir, plane_normal, 
     return np.asarray(polygon)[int(np.argmin(np.abs(sd)))]
 
 
-def nearest_point_of_disk_to_line(centre, radius, line_point, line_dir, plane_normal) -> np.ndarray:
-    """The point of a disk nearest to a line in the disk's plane (the foot of the centre if the line
-    crosses the disk)."""
+def nearest_point_of_disk_to_line(centre: np.ndarray, radius: float, line_point: np.ndarray, line_dir: np.ndarray,
+                                  plane_normal: np.ndarray) -> np.ndarray:
+    """The point (3,) of a disk (``centre`` (3,), ``radius`` mm) nearest to a line in the disk's plane (the
+    foot of the centre if the line crosses the disk)."""
     m = np.cross(plane_normal, line_dir)
     sd = float(np.dot(centre - line_point, m))
     if abs(sd) <= radius:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: mm, degrees, newtons, …: a million kilometres in mm — far beyond any cell, far below float overflow
 #: (a product of two such numbers, a norm of a vector of them, stay finite)
@@ -38,13 +39,13 @@ LINE_WINDOW = 160
 MAX_ERRORS = 100
 
 
-def in_range(value) -> bool:
+def in_range(value: ArrayLike) -> bool:
     """Whether a number, or every component of a vector, is finite and at most MAX_MAGNITUDE."""
     a = np.asarray(value, float)
     return bool(np.all(np.isfinite(a)) and (a.size == 0 or float(np.max(np.abs(a))) <= MAX_MAGNITUDE))
 
 
-def range_message(value) -> str:
+def range_message(value: ArrayLike) -> str:
     """Why ``value`` is out of range, for a diagnostic."""
     a = np.asarray(value, float)
     if not np.all(np.isfinite(a)):
