@@ -16,7 +16,7 @@ from typing import Iterator, Union
 import numpy as np
 
 from .geometry import Pose
-from .source import Span
+from .source import SourceFile, Span
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 AXES = "xyz"
@@ -316,8 +316,8 @@ class Correct(Motion):
     it exerts (§4.3.1: break a contact lightly before moving); the mover moves; the model of each solid
     of ``corrects`` moves with the mover's measured motion (the sensor found it there, §2.1)."""
 
-    direction: Expr = None
-    amplitude: Expr = None
+    direction: Expr
+    amplitude: Expr
     rotation: bool = False
     point: Expr | None = None
     relations: tuple = ()  # RelRefs of the corrected situation
@@ -354,20 +354,20 @@ class WriteHistory(Node):
 
 @dataclass(frozen=True, eq=False)
 class Assign(Node):
-    var: str = ""
-    value: Expr = None
+    var: str
+    value: Expr
 
 
 @dataclass(frozen=True, eq=False)
 class Verify(Node):
     """VRF-SITUATION as an instruction (its value unused)."""
 
-    test: EVerify = None
+    test: EVerify
 
 
 @dataclass(frozen=True, eq=False)
 class While(Node):
-    condition: Expr = None
+    condition: Expr
     body: tuple = ()
     max_iterations: int = 100
 
@@ -391,7 +391,7 @@ class Program:
     uncertainty: tuple
     variables: tuple = ()  # (key, "number" | "boolean" | "vector")
     world_file: str | None = None  # the world file's absolute path (``world`` is relative to the program)
-    source: object = None  # the program's SourceFile (the IR JSON carries its text, for locations)
+    source: SourceFile | None = None  # the program's SourceFile (the IR JSON carries its text, for locations)
 
 
 def world_reference(program: Program, out_dir) -> str | None:
@@ -470,7 +470,7 @@ def feature_names(program: Program) -> set[str]:
     """Names of the features the program's relations name (as written in the IR's relation texts)."""
     import re
 
-    texts = set()
+    texts: set[str] = set()
     for n in walk(program.body):
         if isinstance(n, Motion) and n.solved is not None:
             texts.update(r[0] for r in n.solved.residuals)
@@ -481,7 +481,7 @@ def feature_names(program: Program) -> set[str]:
         for e in _exprs(n):
             if isinstance(e, EVerify):
                 texts.update(r.text for r in e.relations)
-    names = set()
+    names: set[str] = set()
     for t in texts:
         m = re.match(r"\(\s*(\S+)\s+SUR\s+(\S+?)\s*\)\s*$", t, re.I)
         if m:
@@ -567,7 +567,11 @@ def _node(n: Node, indent: int) -> list[str]:
     head = f"{pad}{type(n).__name__.lower()}"
     line = f"  @{n.line}" if n.line else ""
     if isinstance(n, MoveFrame):
-        what = f"by {_pose(n.relative)}" if n.relative is not None else f"to {_pose(n.target)}"
+        if n.relative is not None:
+            what = f"by {_pose(n.relative)}"
+        else:
+            assert n.target is not None  # verify: a MoveFrame has a relative transform or a target
+            what = f"to {_pose(n.target)}"
         extra = f" frame {n.frame} at {_vec(n.frame_in_tool.t)}" if n.frame != "robot" else ""
         via = f" via {len(n.via)}" if n.via else ""
         guards = " guards " + ",".join(f"{SENSORS[g.sensor]}>{_num(g.threshold)}" for g in n.guards) if n.guards else ""
