@@ -281,8 +281,14 @@ def sensor_side_links(urdf: str, arm_joints: tuple[str, ...]) -> list[str]:
     ``…ft…`` or ``…sensor…``, else the last arm joint), except the links of the other movable joints
     (the fingers)."""
     root = ET.parse(urdf).getroot()
-    joints = [(j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link"))
-              for j in root.findall("joint") if j.find("parent") is not None and j.find("child") is not None]
+    joints: list[tuple[str, str, str, str]] = []  # (name, type, parent link, child link)
+    for j in root.findall("joint"):
+        parent, child = j.find("parent"), j.find("child")
+        if parent is None or child is None:
+            continue
+        name, kind, parent_link, child_link = j.get("name"), j.get("type"), parent.get("link"), child.get("link")
+        if name is not None and kind is not None and parent_link is not None and child_link is not None:
+            joints.append((name, kind, parent_link, child_link))  # (yourdfpy refuses a URDF without them: E403)
     sensor = next((j for j in joints if "ft" in j[0].lower() or "sensor" in j[0].lower()), None)
     if sensor is None:
         sensor = next((j for j in joints if j[0] == arm_joints[-1]), None) if arm_joints else None
@@ -321,11 +327,16 @@ def gripper_pieces(robot, arm: Arm) -> list[tuple[str, str, tuple, Pose]]:
             box, cyl = geo.find("box"), geo.find("cylinder")
             try:
                 if box is not None:
-                    size = tuple(float(v) * 1000.0 for v in box.get("size").split())
+                    dims = box.get("size")
+                    if dims is None:  # (yourdfpy refuses such a URDF: E403)
+                        continue
+                    size = tuple(float(v) * 1000.0 for v in dims.split())
                     out.append((name, "BOITE", size, place))
                 elif cyl is not None:
-                    out.append((name, "CYLINDRE", (float(cyl.get("radius")) * 1000.0,
-                                                   float(cyl.get("length")) * 1000.0), place))
+                    radius, length = cyl.get("radius"), cyl.get("length")
+                    if radius is None or length is None:
+                        continue
+                    out.append((name, "CYLINDRE", (float(radius) * 1000.0, float(length) * 1000.0), place))
             except (TypeError, ValueError):
                 continue
     return out

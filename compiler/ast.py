@@ -8,7 +8,10 @@ instruction are stored in named fields whatever order they were written in.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
+from typing import TYPE_CHECKING, Union
+
+if TYPE_CHECKING:  # mypy's own typing_extensions (TypeIs is typing's only from Python 3.13)
+    from typing_extensions import TypeIs
 
 from .names import name_key
 from .source import SourceFile, Span
@@ -230,7 +233,7 @@ class DirRotation(Node):
 Direction = Union[DirVector, DirAxis, DirTranslation, DirRotation]
 
 
-def is_rotation(d: Direction) -> bool:
+def is_rotation(d: Direction) -> TypeIs[DirAxis | DirRotation]:
     return isinstance(d, (DirAxis, DirRotation))
 
 

@@ -27,7 +27,7 @@ in :data:`HANDLERS`; ``checking/context.py`` is what they share.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 from . import ast
 from .checking import contacts, control, files, motions, situations
@@ -51,8 +51,9 @@ class TypedProgram:
     grasped: dict  # Span of a SAISIR -> Solid it grasps
 
 
-#: the checking rule of each instruction (tests/test_dispatch.py: one for every instruction, nothing else)
-HANDLERS: dict[type, Callable[[Context, object, State], State]] = {
+#: the checking rule of each instruction (tests/test_dispatch.py: one for every instruction, nothing else);
+#: each takes its own node type (Any: a checker of ast.Saisir is not a checker of every node)
+HANDLERS: dict[type[ast.Node], Callable[[Context, Any, State], State]] = {
     ast.InitGeo: files.check_init_geo,
     ast.FinGeo: files.check_fin_geo,
     ast.SauvegardeBase: files.check_sauvegarde_base,

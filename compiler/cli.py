@@ -66,7 +66,8 @@ class _Diagnostics:
     """Where the diagnostics go: standard error, or ``--diagnostics-file`` (written once, at the end)."""
 
     def __init__(self, path: Path | None, prog: str):
-        self.path, self.prog, self.parts = path, prog, []
+        self.path, self.prog = path, prog
+        self.parts: list[str] = []
 
     def write(self, text: str) -> None:
         if self.path is None:

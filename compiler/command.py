@@ -47,7 +47,7 @@ def exit_status(e: KeyboardInterrupt) -> int:
     return 128 + signal_of(e)
 
 
-_active = []  # the handlers are installed (by the outermost block)
+_active: list[int] = []  # the handlers are installed (by the outermost block): its process id
 
 
 @contextlib.contextmanager

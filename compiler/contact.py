@@ -49,16 +49,21 @@ def _rows(rel: Rel) -> tuple[np.ndarray, np.ndarray]:
     already hold): ``J t = r``."""
     a, b = rel.a, rel.b
     kind = rel.type
+    # a line or a plane has a direction (the type of the relation says which side is one)
     if kind in ("point-plane", "line-plane", "plane-plane"):
+        assert b.direction is not None
         return b.direction[None, :], np.array([float(np.dot(b.direction, b.point - a.point))])
     if kind in ("plane-point", "plane-line"):
+        assert a.direction is not None
         return a.direction[None, :], np.array([float(np.dot(a.direction, b.point - a.point))])
     if kind in ("point-point", "frame-frame"):
         return np.eye(3), b.point - a.point
     if kind in ("point-line", "line-line"):
+        assert b.direction is not None
         basis = _normal_basis(b.direction)
         return basis, basis @ (b.point - a.point)
     if kind == "line-point":
+        assert a.direction is not None
         basis = _normal_basis(a.direction)
         return basis, basis @ (b.point - a.point)
     raise ValueError(f"relation {kind}")  # pragma: no cover - the checker refuses others
@@ -101,7 +106,8 @@ def oblique(seek_world: np.ndarray, normal_world: np.ndarray) -> bool:
 
 # -- the primitive's parameters (§4.3.2 step 5), computed from the relation and the tool's poses ---------
 
-def contact_frame(rel: Rel, tool: Pose, base: Pose | None = None) -> tuple[int, float, np.ndarray, tuple]:
+def contact_frame(rel: Rel, tool: Pose, base: Pose | None = None) -> tuple[int, float, np.ndarray,
+                                                                          tuple[np.ndarray, np.ndarray]]:
     """(principal axis k, sign s, away direction (world), the contact plane (point, normal)) of a
     contact relation seen from the tool pose ``tool``: the mover leaves the contact along ``away``,
     whose principal component in the tool frame is s·e_k (§4.3.2). ``base`` is the tool pose the
@@ -109,10 +115,12 @@ def contact_frame(rel: Rel, tool: Pose, base: Pose | None = None) -> tuple[int, 
     base = tool if base is None else base
     kind = rel.type
     if kind in ("point-plane", "line-plane", "plane-plane"):
+        assert rel.b.direction is not None  # a plane
         plane = (rel.b.point, rel.b.direction)
         away = rel.b.direction
         d = tool.R.T @ away
     else:  # plane-point, plane-line: the plane is the mover's, fixed in the tool frame
+        assert rel.a.direction is not None
         plane = (rel.a.point, rel.a.direction)
         d = base.R.T @ -rel.a.direction
         away = tool.R @ d
@@ -140,6 +148,7 @@ def travel(rel: Rel, tool0: Pose, start: Pose, seek: np.ndarray) -> float:
         p_m, q_f, normal = rel.b.point, a_start.point, a_start.direction
     else:
         p_m, q_f, normal = a_start.point, rel.b.point, rel.b.direction
+    assert normal is not None  # the plane's
     dn = float(np.dot(normal, seek_world))
     return abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > 1e-9 else 0.0
 
@@ -182,12 +191,14 @@ def rotation_frame(rel: Rel, a_start: Geo, start: Pose) -> np.ndarray:
     if rel.type in ("plane-plane", "plane-point", "plane-line"):
         pp = a_start.point
         nn = a_start.direction
+        assert nn is not None  # a plane's normal
         if a_start.polygon is not None:
             return start.inverse().apply(np.mean(a_start.polygon, axis=0))
         return start.inverse().apply(origin - float(np.dot(origin - pp, nn)) * nn)
     if rel.type == "line-plane":
         if a_start.segment is not None:
             return start.inverse().apply(np.mean(a_start.segment, axis=0))
+        assert a_start.direction is not None  # a line's
         along = float(np.dot(origin - a_start.point, a_start.direction))
         return start.inverse().apply(a_start.point + along * a_start.direction)
     return np.zeros(3)

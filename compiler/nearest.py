@@ -46,6 +46,7 @@ linear-algebra call per iteration.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -306,7 +307,9 @@ class Rows:
         size = max(L, -lo[0], -lo[1], -lo[2], hi[0], hi[1], hi[2])
         self.tol = 1e-13 * size  # a row this small is zero (double precision on coordinates of this size)
         lin, bil = [], []  # rows as (X₁₁ … X₃₃, a, k, m): bilinear ones (m ≠ 0) apart
-        pairs, points = [], []
+        # (mover's direction, fixed direction, the signs it may take onto the fixed one)
+        pairs: list[tuple[Sequence[float], Sequence[float], tuple[float, ...]]] = []
+        points = []
 
         def moved_point(e, p, q):
             if directions_only:
@@ -335,9 +338,10 @@ class Rows:
             a, b, kind = r.a, r.b, r.type
             p, q = a.point.tolist(), b.point.tolist()
             if kind == "frame-frame":
+                assert a.rotation is not None and b.rotation is not None  # frames
                 Ra, Rb = a.rotation.tolist(), b.rotation.tolist()
-                for e in E:
-                    moved_point(e, p, q)
+                for u in E:
+                    moved_point(u, p, q)
                 for j in range(3):
                     col = (Ra[0][j], Ra[1][j], Ra[2][j])
                     for i in range(3):
@@ -359,6 +363,7 @@ class Rows:
                 for u in _basis(d):
                     moved_carrier(u, p, q)
             elif kind == "line-line":
+                assert d is not None and e is not None
                 if r.oriented:
                     for i in range(3):
                         moved_direction(E[i], d, e[i])
@@ -378,6 +383,7 @@ class Rows:
                 moved_direction(e, d, 0.0)
                 moved_carrier(d, p, q)
             elif kind == "plane-plane":
+                assert d is not None and e is not None
                 if r.faces:
                     for i in range(3):
                         moved_direction(E[i], d, -e[i])
@@ -868,7 +874,7 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     # 2. closed forms from direction pairs
     cands = _candidates(rows)
     if cands:
-        found = []
+        found: list[tuple[float, float, tuple, Sequence[float]]] = []  # (angle, |v|², q, v)
         exact = [_quat(R) for R in cands if not isinstance(R, _Approx)]
         approx = sorted((_quat(R.R) for R in cands if isinstance(R, _Approx)), key=angle)
         for k, q in enumerate(exact + approx):

@@ -120,7 +120,7 @@ def _parse_text(text: str, start: str, source: SourceFile, offset: int, diags: D
         try:
             return parser.parse(text, start=start)
         finally:
-            builder.bind(None, 0, None)
+            builder.unbind()
 
 
 # == splitting into forms ==========================================================================
@@ -202,6 +202,7 @@ def _scan_forms(source: SourceFile, folded: str, diags: Diagnostics) -> list[tup
         stack.pop()
         pos = i + 1
         if not stack:
+            assert form_start is not None  # set when the stack was last empty
             forms.append((form_start, pos))
             form_start = None
             top_text_start = pos
@@ -359,6 +360,7 @@ def _match_examples(e: UnexpectedToken, start: str) -> Explanation | None:
 def _explain_characters(e: UnexpectedCharacters, source: SourceFile, text: str, base: int,
                         diags: Diagnostics) -> None:
     pos = e.pos_in_stream
+    assert pos is not None  # an UnexpectedCharacters has its position
     at = base + pos
     word_m = re.match(r"[^\s()\";]+", text[pos:])
     word = source.text[at:at + word_m.end()] if word_m else source.text[at:at + 1]
@@ -417,14 +419,23 @@ class _Builder(Transformer):
     """Builds AST nodes while Lark parses (an inline transformer) accent-folded text; names are spelled
     as in the original text. :meth:`bind` gives it the file, offset and collector of one parse."""
 
+    # the file and the collector of the parse in progress (unbound between parses: the builder is cached)
+    source: SourceFile
+    diags: Diagnostics
+
     def __init__(self):
         super().__init__(visit_tokens=False)
-        self.bind(None, 0, None)
+        self.offset = 0
 
-    def bind(self, source: SourceFile | None, offset: int, diags: Diagnostics | None) -> None:
+    def bind(self, source: SourceFile, offset: int, diags: Diagnostics) -> None:
         self.source = source
         self.offset = offset
         self.diags = diags
+
+    def unbind(self) -> None:
+        """Let go of the parse's file and collector."""
+        del self.source, self.diags
+        self.offset = 0
 
     # -- helpers -----------------------------------------------------------------------------------
     def _tspan(self, tok: Token) -> Span:
@@ -481,9 +492,10 @@ class _Builder(Transformer):
         span = self._span(c[0], c[-1])
         allowed = ALLOWED_CLAUSES[keyword]
         got: dict[str, _Arg] = {}
-        if isinstance(situation, ast.SituationRef) and args and args[0].kind == "object" \
-                and fold_accents(args[0].value.text).lower() == "sur":
-            rest = [a.value.text for a in args[1:2] if a.kind == "object"]
+        first = args[0].value if args else None
+        if isinstance(situation, ast.SituationRef) and isinstance(first, ast.Name) \
+                and fold_accents(first.text).lower() == "sur":
+            rest = [a.value.text for a in args[1:2] if isinstance(a.value, ast.Name)]
             right = rest[0] if rest else "…"
             self.diags.error(codes.RELATION_WITHOUT_SUR,
                              "a relation must be in parentheses", situation.span.to(args[0].span),

@@ -26,6 +26,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import ast, codes
 from .check import TypedProgram, check
@@ -34,6 +35,9 @@ from .files import is_stdio, named_file_problem
 from .parse import parse_program, parse_world
 from .source import SourceFile, Span
 from .world import World, build_world
+
+if TYPE_CHECKING:
+    from . import ir as ir_
 
 PASSES = ("parse", "world", "check", "lower", "static")
 
@@ -44,7 +48,7 @@ class Result:
     program: ast.Program | None = None
     world: World | None = None
     typed: TypedProgram | None = None
-    ir: object | None = None  # lmobj.compiler.ir.Program, after the lower pass
+    ir: ir_.Program | None = None  # after the lower pass
     output: str | None = None  # the target's text
     world_path: Path | None = None
     internal_error: bool = False
@@ -129,10 +133,10 @@ def _worlds_beside(program_path: Path) -> list[Path]:
 def _no_world(program_path: Path, check_diags: list[Diagnostic]) -> Diagnostic | None:
     """With no world file found: one E605 in place of the check's diagnostics, when they hold unknown
     names (None when they do not: the program needs nothing but the default robot)."""
-    unknown = [d for d in check_diags if d.code == codes.UNKNOWN_NAME and d.span is not None]
+    unknown = [d.span for d in check_diags if d.code == codes.UNKNOWN_NAME and d.span is not None]
     if not unknown:
         return None
-    names = list(dict.fromkeys(d.span.text for d in unknown))
+    names = list(dict.fromkeys(s.text for s in unknown))
     shown = ", ".join(f"`{n}`" for n in names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
     if is_stdio(program_path):
         looked = "looked for an `(INIT-GEO \"…\")` in the program (read from standard input, it has no " \
@@ -146,7 +150,7 @@ def _no_world(program_path: Path, check_diags: list[Diagnostic]) -> Diagnostic |
                   f"and {beside}")
     return Diagnostic(Severity.ERROR, codes.WORLD_FILE_UNREADABLE,
                       "no world file found, so the names of this program are unknown",
-                      unknown[0].span, notes=(looked, f"unknown without a world: {shown}"),
+                      unknown[0], notes=(looked, f"unknown without a world: {shown}"),
                       help="give the world file with `--world W.lmw`, or name it in the program with "
                            "`(INIT-GEO \"W.lmw\")` as its first instruction")
 
@@ -219,8 +223,8 @@ def check_program(path: Path, *, world: Path | None = None, stop_after: str = "c
                 diags.items.append(single)
                 result.typed = None
     except RecursionError:
-        diags.error(codes.NESTED_TOO_DEEPLY,
-                    f"the input is nested too deeply ({stage})", Span(source, 0, min(1, len(source.text))),
+        diags.error(codes.NESTED_TOO_DEEPLY, f"the input is nested too deeply ({stage})",
+                    Span(source, 0, min(1, len(source.text))) if source is not None else None,
                     help="split deeply nested expressions and loops")
     except Exception as e:  # noqa: BLE001 - turned into an E999 diagnostic
         return _internal(result, diags, e, stage)
@@ -246,6 +250,7 @@ def compile_program(path: Path, *, target: str | None = "lm", world: Path | None
     result = check_program(path, world=world, source=source, allow=allow)
     if not result.ok or result.typed is None:
         return result
+    assert result.program is not None and result.world is not None  # checked: the typed program's
     diags = Diagnostics()
     diags.extend(result.diagnostics)
     stage = "lowering"

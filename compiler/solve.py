@@ -224,11 +224,14 @@ def relation_residual(rel: Rel, m: Motion | None = None) -> Residual:
     w = (p[0] - q[0], p[1] - q[1], p[2] - q[2])  # from the fixed point to the mover's
     kind = rel.type
     dist = ang = 0.0
+    # a line, an axis or a plane has a direction (d on the mover's side, e on the fixed side), a frame
+    # its rotation
     if kind == "point-point":
         dist = _norm(*w)
     elif kind == "point-line":
         dist = _reject_norm(w, e)
     elif kind == "point-plane":
+        assert e is not None
         dist = abs(w[0] * e[0] + w[1] * e[1] + w[2] * e[2])
     elif kind == "line-point":
         dist = _reject_norm(w, d)
@@ -238,18 +241,23 @@ def relation_residual(rel: Rel, m: Motion | None = None) -> Residual:
             ang = min(ang, math.pi - ang)
         dist = _reject_norm(w, e)
     elif kind == "line-plane":
+        assert e is not None
         ang = abs(math.pi / 2 - _angle(d, e))
         dist = abs(w[0] * e[0] + w[1] * e[1] + w[2] * e[2])
     elif kind == "plane-point":
+        assert d is not None
         dist = abs(w[0] * d[0] + w[1] * d[1] + w[2] * d[2])
     elif kind == "plane-line":
+        assert d is not None
         ang = abs(math.pi / 2 - _angle(d, e))
         dist = abs(w[0] * d[0] + w[1] * d[1] + w[2] * d[2])
     elif kind == "plane-plane":
+        assert e is not None
         ang = _angle(d, e)
         ang = math.pi - ang if rel.faces else min(ang, math.pi - ang)
         dist = abs(w[0] * e[0] + w[1] * e[1] + w[2] * e[2])
     elif kind == "frame-frame":
+        assert a.rotation is not None and b.rotation is not None
         dist = _norm(*w)
         Ra = a.rotation if m is None else m.R @ a.rotation
         ang = Motion(b.rotation.T @ Ra, np.zeros(3), np.zeros(3)).angle
@@ -273,6 +281,7 @@ def _translate(a: Geo, b: Geo, kind: str) -> np.ndarray:
     """The smallest translation that makes a relation whose directions already agree hold."""
     if kind == "point-point":
         return b.point - a.point
+    assert b.direction is not None  # a line or a plane
     if kind in ("point-line", "line-line"):
         return reject(b.point - a.point, b.direction)
     if kind in ("point-plane", "line-plane", "plane-plane"):
@@ -308,6 +317,7 @@ def solve_one(rel: Rel) -> Single:
     if kind in ("point-point", "point-line", "point-plane"):
         return translation_only()
     if kind == "frame-frame":
+        assert a.rotation is not None and b.rotation is not None
         m = Motion(b.rotation @ a.rotation.T, a.point, b.point - a.point)
         axis, angle = m.axis_angle()
         return Single(m, axis if angle > 0 else None)
@@ -324,6 +334,8 @@ def solve_one(rel: Rel) -> Single:
             return R, axis, a.point
         return R, axis, centre_of()
 
+    # the mover's and the fixed entity's are lines or planes here: they have a direction
+    assert a.direction is not None and b.direction is not None
     if kind == "line-line":
         v1, v2 = a.direction, b.direction
         turn = onto(v1, v2 if rel.oriented or np.dot(v1, v2) >= 0 else -v2,
@@ -347,6 +359,7 @@ def solve_one(rel: Rel) -> Single:
         if angle == 0.0 or abs(s) <= PARALLEL:
             return translation_only(warnings)
         x = line_plane_intersection(a.point, v1, b.point, n)
+        assert x is not None  # |v1 · n| > PARALLEL: returned above otherwise
         centre = _line_centre(a, x)
     elif kind == "plane-plane":
         n1, n2 = a.direction, b.direction
@@ -491,6 +504,7 @@ def _combine_t(i: _T, j: _T) -> _T:
         return j
     if i.kind == "none" or j.kind == "none":
         return _T("none")
+    assert i.v is not None and j.v is not None  # a line or a plane
     if i.kind == "line" and j.kind == "line":
         return i if _parallel(i.v, j.v) else _T("none")
     if i.kind == "line" and j.kind == "plane":
@@ -556,15 +570,19 @@ def _translation_in(allowed: _T, a: Geo, b: Geo, kind: str) -> np.ndarray | None
     if kind == "point-point":
         A = np.eye(3)
     elif kind in ("point-line", "line-line"):
+        assert b.direction is not None
         A = np.eye(3) - np.outer(b.direction, b.direction)
     else:
+        assert b.direction is not None  # a plane
         A = b.direction[None, :]
     rhs = A @ t_free
     if allowed.kind == "none":
         basis = np.zeros((3, 0))
     elif allowed.kind == "line":
+        assert allowed.v is not None
         basis = allowed.v[:, None]
     else:
+        assert allowed.v is not None  # a plane
         u = perpendicular(allowed.v)
         basis = np.stack([u, np.cross(allowed.v, u)], axis=1)
     if basis.shape[1] == 0:

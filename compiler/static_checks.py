@@ -138,6 +138,7 @@ class _Checker:
         self.obstacles = []
         for name in sorted(self.fixed):
             solid = self.solids[name]
+            assert solid.pose is not None  # only the robot's tool has none
             for comp, piece, c2s in self.pieces[name]:
                 c2w = concat(c2s, solid.pose)
                 self.obstacles.append((name, comp, place(piece, c2w.R, c2w.t)))
@@ -277,13 +278,14 @@ class _Checker:
                     path = joint_path(self.arm, waypoints[-1], target, [target], "LIBRE")
             except Unreachable as e:
                 along = ""
-                if straight and here is not None and e.target is not None and not _same(e.target, target):
-                    along = (f", {float(np.linalg.norm(e.target.t - here.t)):.1f} mm along the straight line to "
+                missed = e.target if e.target is not None else target  # (the inverse kinematics names it)
+                if straight and here is not None and not _same(missed, target):
+                    along = (f", {float(np.linalg.norm(missed.t - here.t)):.1f} mm along the straight line to "
                              f"{what} at {_where(target.t)}")
                     what = "a pose"
                 self.diags.error(
                     codes.UNREACHABLE, f"the robot cannot reach {what} within its joint limits", n.span,
-                    notes=[f"the tool frame at {_where(e.target.t)} mm{along}: the closest pose the inverse "
+                    notes=[f"the tool frame at {_where(missed.t)} mm{along}: the closest pose the inverse "
                            f"kinematics finds from the previous configuration is {e.distance_mm:.1f} mm and "
                            f"{e.angle_deg:.1f}° away"],
                     help="bring the target (or what it is relative to) within the arm's reach, or pass through a "
@@ -297,6 +299,7 @@ class _Checker:
     def move_frame(self, n: ir.MoveFrame, st: _State) -> _State:
         target = n.target
         if target is None and st.tool is not None:
+            assert n.relative is not None  # ir.verify: a relative transform or a target
             F = concat(n.frame_in_tool, st.tool)
             target = concat(n.frame_in_tool.inverse(), concat(n.relative, F))
         if target is None:
@@ -344,11 +347,11 @@ class _Checker:
                 pts.append(np.asarray(w, float))
         if len(pts) == 1:
             return self.arm.fk_batch(pts)
-        pts = np.array(pts)
-        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        P = np.array(pts)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
         s /= s[-1]
-        spline = clamped_spline(s, pts)
-        coarse = np.linspace(0.0, 1.0, 16 * (len(pts) - 1) + 1)
+        spline = clamped_spline(s, P)
+        coarse = np.linspace(0.0, 1.0, 16 * (len(P) - 1) + 1)
         R, t = self.arm.fk_batch(spline(coarse))
         steps = np.maximum(1, np.ceil(_travels(R, t, radius) / SWEEP_STEP_MM)).astype(int)
         fine = np.concatenate([[0.0]] + [np.linspace(coarse[i], coarse[i + 1], k + 1)[1:] for i, k in enumerate(steps)])
@@ -360,6 +363,7 @@ class _Checker:
         """E952 when the moving geometry goes into a FIXE solid along the poses ``samples(radius)``."""
         if not self.obstacles or self.quiet:  # a diagnostic only: nothing to do in a quiet pass
             return
+        assert st.tool is not None  # the callers sweep from a known pose
         moving = list(self.gripper)
         for name in n.mover:
             pose = st.poses.get(name)
@@ -482,6 +486,7 @@ class _Checker:
         if pose is None or plane.vector is None:
             return
         normal = pose.rotate(plane.vector)
+        assert st.tool is not None  # the caller checks it
         seek = st.tool.rotate(np.asarray(n.direction, float))
         angle = math.degrees(math.asin(min(1.0, abs(float(np.dot(normal, seek))))))
         if angle < DIRECTION_MIN_DEG:

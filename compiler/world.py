@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from functools import cached_property
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable, TypeVar
 
 import numpy as np
 
@@ -484,7 +484,8 @@ class _WorldBuilder:
                            form is None or form.name is None, names=(name,), is_fixed=False, is_tool=True)
         self._declare(tool_solid)
         object.__setattr__(tool_solid, "solid", tool_solid)
-        urdf, urdf_span, link, tcp, base, init, init_span = DEFAULT_URDF, None, None, None, Pose.identity(), None, None
+        urdf, urdf_span, link, tcp, base, init_span = DEFAULT_URDF, None, None, None, Pose.identity(), None
+        init: tuple[float, ...] | ast.Name | None = None
         tool_frame_name, tool_frame_span, tool_frame_pose = "r-robot", None, Pose.identity()
         seen: dict[type, ast.Node] = {}
         for item in form.items if form else ():
@@ -574,7 +575,7 @@ class _WorldBuilder:
         object.__setattr__(solid, "components", tuple(c for c in components if c is not None))
 
     def _component(self, form: ast.WComponent, solid: Solid) -> Component | None:
-        items: dict[type, ast.Node] = {}
+        items: dict[type, ast.ComponentItem] = {}
         for item in form.items:
             if type(item) in items:
                 self.diags.error(codes.MISSING_OR_REPEATED_DECLARATION,
@@ -593,12 +594,12 @@ class _WorldBuilder:
             if w not in items:
                 raise self._error(codes.MISSING_OR_REPEATED_DECLARATION,
                                   f"{form.kind} `{form.name.text}` needs {_COMPONENT_ITEMS[w]}", form.span)
-        c2s = self.pose(items[ast.WPose].pose) if ast.WPose in items else Pose.identity()
+        c2s = self.pose(_item(items, ast.WPose).pose) if ast.WPose in items else Pose.identity()
         cname = form.name.text
         path = (solid.path[0], name_key(cname))
         names = (solid.name, cname)
         if form.kind == "BOITE":
-            dims = items[ast.WDimensions]
+            dims = _item(items, ast.WDimensions)
             if len(dims.values) != 3:
                 raise self._error(codes.WRONG_COMPONENT_COUNT,
                                   f"DIMENSIONS needs 3 values (dx dy dz), found {len(dims.values)}", dims.span)
@@ -612,7 +613,7 @@ class _WorldBuilder:
                 self._box_features(comp, form.span)
             return comp
         if form.kind == "CYLINDRE":
-            r, h = self.num(items[ast.WRadius].value), self.num(items[ast.WHeight].value)
+            r, h = self.num(_item(items, ast.WRadius).value), self.num(_item(items, ast.WHeight).value)
             if r < MIN_LENGTH or h < MIN_LENGTH:
                 raise self._error(codes.INVALID_GEOMETRY, "cylinder radius and height must be positive", form.span,
                                   notes=(f"the smallest radius or height is {MIN_LENGTH:g} mm",))
@@ -621,8 +622,8 @@ class _WorldBuilder:
             if self._declare(comp):
                 self._cylinder_features(comp, form.span)
             return comp
-        verts = np.array([self.vec(p) for p in items[ast.WVertices].points]).reshape(-1, 3)
-        faces = self._polyhedron_faces(items[ast.WFaces], len(verts))
+        verts = np.array([self.vec(p) for p in _item(items, ast.WVertices).points]).reshape(-1, 3)
+        faces = self._polyhedron_faces(_item(items, ast.WFaces), len(verts))
         comp = Component(Kind.COMPOSANT, cname, path, solid, form.name.span, False, names=names,
                          shape="POLYEDRE", pose=c2s, vertices=verts, faces=faces)
         self._check_polyhedron(verts, faces, form)
@@ -748,6 +749,7 @@ class _WorldBuilder:
 
     def _polyhedron_features(self, comp: Component, span: Span) -> None:
         verts = comp.vertices
+        assert verts is not None  # a POLYEDRE component has its vertices
         for i, v in enumerate(verts):
             self._derived(comp, Kind.SOMMET, f"sommet-{i}", v)
         edges = set()
@@ -769,8 +771,8 @@ class _WorldBuilder:
     def _declaration(self, d: ast.Declaration, solid: Solid | None) -> None:
         opath, onames = self._owner_path(solid)
         name = d.name.text
-        common = dict(kind=None, name=name, path=opath + (name_key(name),), solid=solid, span=d.name.span,
-                      derived=False, names=onames + (name,))
+        common: dict[str, Any] = dict(kind=None, name=name, path=opath + (name_key(name),), solid=solid,
+                                      span=d.name.span, derived=False, names=onames + (name,))
 
         def feature(kind: Kind, **geo) -> Feature:
             f = Feature(**dict(common, kind=kind), **geo)
@@ -849,6 +851,7 @@ class _WorldBuilder:
         for e in (d.a, d.b):
             if isinstance(e, ast.Var):
                 v = self._local(solid, e.name, frozenset({Kind.SOMMET}), "a vertex")
+                assert isinstance(v, Feature)  # a SOMMET
                 ends.append(v.point)
             else:
                 ends.append(self.vec(e))
@@ -892,15 +895,17 @@ class _WorldBuilder:
         poly = self._face_polygon(loop[:-1], f.point, f.vector, [d.span])
         object.__setattr__(f, "polygon", poly)
 
-    def _alias(self, d: ast.WAlias, solid: Solid | None, common: dict) -> None:
+    def _alias(self, d: ast.WAlias, solid: Solid | None, common: dict[str, Any]) -> None:
         target = self._local(solid, d.target, FEATURES | {Kind.REPERE}, "a feature or a frame")
         while isinstance(target, Feature) and target.alias_of is not None:
             target = target.alias_of
         common = dict(common, kind=target.kind)
+        e: Entity
         if isinstance(target, Feature):
             e = Feature(**common, point=target.point, vector=target.vector, polygon=target.polygon,
                         disk_radius=target.disk_radius, segment=target.segment, alias_of=target)
         else:
+            assert isinstance(target, Frame)  # a REPERE
             e = Frame(**common, pose=target.pose)
         if target.solid is not solid:
             raise self._error(codes.MISSING_OR_REPEATED_DECLARATION,
@@ -935,7 +940,7 @@ class _WorldBuilder:
             world.resolve(init, frozenset({Kind.CONFIG}), self.diags, "a joint configuration")
 
 
-def check_joint_values(values: tuple[float, ...], spans: tuple[Span, ...], span: Span | None,
+def check_joint_values(values: tuple[float, ...], spans: tuple[Span | None, ...], span: Span | None,
                        desc: RobotDescription, diags: Diagnostics) -> None:
     """E401 / E402 for joint coordinates against the robot's arm joints."""
     if len(values) != desc.dof:
@@ -947,6 +952,16 @@ def check_joint_values(values: tuple[float, ...], spans: tuple[Span, ...], span:
             unit = "mm" if j.type == "prismatic" else "°"
             diags.error(codes.JOINT_OUT_OF_LIMITS, f"{v:g}{unit} is outside the limits of {j.name} "
                         f"[{j.lower:.6g}{unit}, {j.upper:.6g}{unit}]", s)
+
+
+_T = TypeVar("_T")
+
+
+def _item(items: dict[type, ast.ComponentItem], t: type[_T]) -> _T:
+    """``items[t]``, the item of type ``t`` (the table is keyed by its items' types)."""
+    item = items[t]
+    assert isinstance(item, t)
+    return item
 
 
 _ROBOT_ITEMS = {ast.WUrdf: "URDF", ast.WToolLink: "LIEN", ast.WBase: "BASE", ast.WTool: "OUTIL",

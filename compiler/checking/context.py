@@ -15,6 +15,7 @@ from typing import Callable, Iterator
 
 from .. import ast, codes
 from ..diagnostics import Diagnostics, LanguageError
+from ..geometry import Pose
 from ..world import Entity, Solid, World, check_joint_values
 from .state import Possibility, Resolved, State, Type, Use
 
@@ -34,7 +35,7 @@ class Context:
         self.grasped: dict = {}
         self.quiet = False  # inside the silent fixpoint run of a loop
         self.solved: dict = {}  # situations already solved for consistency
-        self.tool_pose = None  # the tool's pose in the initial configuration, when needed
+        self.tool_pose: Pose | None = None  # the tool's pose in the initial configuration, when needed
         self.loop_heads: dict = {}  # (id of a TANTQUE, entry state) -> state at its head
         self.assigned_anywhere = {i.target.key: i.target for i in ast.walk_instructions(program.instructions)
                                   if isinstance(i, ast.Assign)}

@@ -35,7 +35,7 @@ def check_tantque(cx: Context, ins: ast.TantQue, state: State) -> State:
 
 
 def check_cond(cx: Context, ins: ast.Cond, state: State) -> State:
-    result = None
+    result: State | None = None
     exhaustive = False
     for clause in ins.clauses:
         if clause.test is None or isinstance(clause.test, ast.TrueLit):
@@ -48,6 +48,7 @@ def check_cond(cx: Context, ins: ast.Cond, state: State) -> State:
             break
     if not exhaustive:
         result = state if result is None else result.join(state)
+    assert result is not None  # the clause that always runs ran
     return result
 
 

@@ -69,7 +69,7 @@ def grasped_object(cx: Context, ins: ast.Saisir, resolved: list[Resolved], state
     named = None
     if ins.object is not None:
         named = cx.resolve(ins.object, frozenset({Kind.SOLIDE}), "a solid")
-        if named is None:
+        if not isinstance(named, Solid):  # None: not found (reported); a SOLIDE otherwise
             return None
         if named.is_tool:
             cx.diags.error(codes.GRASPING_FIXED_SOLID, "the robot cannot grasp its own tool", ins.object.span)
@@ -113,7 +113,7 @@ def check_assembler(cx: Context, ins: ast.Assembler, state: State) -> State:
     solids = []
     for n in ins.objects:
         s = cx.resolve(n, frozenset({Kind.SOLIDE}), "a solid")
-        if s is not None and s not in solids:
+        if isinstance(s, Solid) and s not in solids:  # None: not found (reported); a SOLIDE otherwise
             solids.append(s)
     if any(s.is_tool for s in solids):
         cx.diags.error(codes.CANNOT_ASSEMBLE, "the robot's tool cannot be assembled to an object", ins.span,

@@ -125,7 +125,7 @@ def relation(cx: Context, rel: ast.Relation, use: Use, *, first: bool) -> Resolv
                        f"{use.instr} needs {_ROLE_NEEDS[use.role]}, not frames", rel.span)
         return None
     lo, ro = cx.owner_key(left), cx.owner_key(right)
-    if lo is not None and lo == ro:
+    if lo is not None and lo == ro and left.solid is not None:  # (a key: the entity has a solid)
         cx.diags.error(codes.SAME_SOLID_RELATION,
                        f"`{rel.left.text}` and `{rel.right.text}` both belong to `{left.solid.name}`",
                        rel.span, help="a relation places one solid relative to another")
@@ -164,6 +164,7 @@ def _shape(e: Entity) -> str:
 
 def mover_rule(cx: Context, rel: ast.Relation, left: Entity, right: Entity, use: Use) -> None:
     """One side of the relation moves with the robot and the other does not, on every path (thesis §3.5)."""
+    assert use.state is not None  # the caller checks it
     both, neither = [], []
     for p in use.state.possibilities:
         mover = cx.mover(p)
@@ -197,6 +198,7 @@ def consistency(cx: Context, resolved: list[Resolved], use: Use, span) -> None:
     """A situation of several relations must have a solution (the solver's E801, docs/diagnostics.md). It is
     checked here when its poses are known statically: the moving side is one solid, and the fixed
     side is made of solids the program has not moved yet (later passes check the others)."""
+    assert use.state is not None  # the roles of SOLVED have one
     possibilities = sorted(use.state.possibilities, key=repr)
     mover = cx.mover(possibilities[0])
     moved = frozenset().union(*(p.moved for p in possibilities))

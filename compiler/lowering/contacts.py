@@ -76,7 +76,7 @@ def lower_realiser_c(cx: Lowering, ins: ast.RealiserC) -> list:
             return []
     if ins.effort is not None and out:
         seek = out[-1].direction
-        conds = tuple((ir.SENSORS.index(c.left.axis), cx.expr(c.right)) for c in ins.effort.conditions)
+        conds = tuple(_effort_condition(cx, c) for c in ins.effort.conditions)
         out.append(ir.Effort(direction=seek, conditions=conds, dis_max=2.0 * cx.inc_mm, **kw))
     if ins.garde is not None and out:
         out = guarded(out, kw)
@@ -84,6 +84,12 @@ def lower_realiser_c(cx: Lowering, ins: ast.RealiserC) -> list:
             cx.hint = cx.model.tool
         cx.model.forget_mover()
     return out
+
+
+def _effort_condition(cx: Lowering, c: ast.Expr) -> tuple[int, ir.Expr]:
+    """EFFORT's ``(F > value)``: (the sensor's index, the value)."""
+    assert isinstance(c, ast.Compare) and isinstance(c.left, ast.Sensor)  # the checker: E503 otherwise
+    return ir.SENSORS.index(c.left.axis), cx.expr(c.right)
 
 
 def guarded(nodes: list, kw: dict) -> list:
@@ -139,7 +145,7 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     kept_triples = tuple(kept_triple(r, tool0) for r in kept)
     tr1 = sol.motion
     tool1 = concat(tool0, tr1.pose())
-    out = []
+    out: list[ir.Node] = []
     # the parameters are those of the pose the primitive starts from (§4.3.2 step 5): TR1∘TR2 has
     # TR1's orientation; with contacts to keep (or an unknown pose) there is no approach, the
     # primitive starts where the tool is
@@ -157,6 +163,7 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
         out.append(cx.frame_move(approach_move, kw, solved=ir.Solved(approach_move.pose(), "approach"),
                                  speed=SPEED_APPROACH, mode="CARTESIEN", guards=(own,) + garde))
         start = cx.model.tool
+        assert start is not None  # the approach moved the model from its known pose
         cx.model = saved  # the model follows TR1, the nominal outcome of the whole instruction
         rest = concat(approach_move.pose().inverse(), tr1.pose())  # the primitive's own: TR1 ∘ (TR1∘TR2)⁻¹
     else:
@@ -166,13 +173,15 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     return out
 
 
-def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *, approach: bool) -> tuple | None:
+def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *,
+                    approach: bool) -> tuple[list[Rel], list[Rel], Pose, bool] | None:
     """(the contact situation's relations, those to keep, the tool pose they were computed at, whether
     that is the model's pose) — from the last known pose when the mover's is known only at run time
     (W006); None after E903, when the poses of the contact are not known at all."""
     keep = ins.maintenir.situation if ins.maintenir else None
     try:
         rels, kept = _contact_rels(cx, ins.contact, keep, before)
+        assert cx.model.tool is not None  # the relations were found from it (the mover's pose is known)
         return rels, kept, cx.model.tool, True
     except Unknown as u:
         found = None
@@ -199,7 +208,8 @@ def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *, approach:
         return found[0], found[1], cx.hint, False
 
 
-def _contact_rels(cx: Lowering, contact_sit, keep, before: list, *, hint: bool = False) -> tuple[list, list]:
+def _contact_rels(cx: Lowering, contact_sit, keep, before: list, *,
+                  hint: bool = False) -> tuple[list[Rel], list[Rel]]:
     """(the contact situation's relations, the relations to keep: MAINTENIR's and those sought before)."""
     rels = cx.rels(contact_sit, hint=hint)
     kept = (cx.rels(keep, hint=hint) if keep is not None else []) + [rels[i] for i in before]
@@ -261,6 +271,7 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
         motion = _reached(cx, ins, p, rotation_frame, (rot_axis, rot_point, angle))
         rest = motion.pose()
     normal = a_start.direction if rel.type in ("plane-point", "plane-line") else rel.b.direction
+    assert normal is not None  # the plane's: a contact relates a plane (a face) with something
     oblique = p.rotation is None and contact.oblique(start.R @ seek, normal)
     solved = _update_model(cx, p, motion, rest, oblique)
     return ir.Contact(kind=contact.PRIMITIVE_KIND[rel.type], direction=seek, axis=k_axis, sensor=k_axis,
@@ -301,6 +312,7 @@ def _update_model(cx: Lowering, p: Primitive, motion: Motion, rest: Pose, obliqu
     if p.known:
         cx.model.move(motion.pose())
         if oblique:  # where the contact is found decides where the mover ends: known at run time; the
+            assert cx.model.tool is not None  # moved from the model's pose (known)
             cx.hint = cx.model.tool  # model keeps the nominal outcome, and what is solved from it
             cx.model.mover_floating = True  # becomes an absolute target or a run-time solve
         return ir.Solved(rest, sol.method, residuals, sol.dof_left, tuple(sol.warnings))
@@ -319,8 +331,10 @@ def lower_supprimer_c(cx: Lowering, ins: ast.SupprimerC) -> list:
     kw = cx.kw(ins)
     keep = ins.maintenir.situation if ins.maintenir else None
     tool = cx.model.tool
+    rels: list[Rel] | None
     try:
         rels = cx.rels(ins.contact)
+        assert tool is not None  # the relations were found from it (the mover's pose is known)
         kept = maintained(cx, keep, tool)
     except Unknown as u:
         rels = None
@@ -338,6 +352,7 @@ def lower_supprimer_c(cx: Lowering, ins: ast.SupprimerC) -> list:
                            help="give the direction: (SUIVANT (x y z)), in the tool frame")
             cx.model.forget_mover()
             return []
+    assert tool is not None  # the relations were found from it
     if ins.suivant is not None and not ast.is_rotation(ins.suivant.direction):
         away = normalize(in_tool(cx, ins.suivant.direction.vector, tool))
     else:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -34,8 +34,10 @@ MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm o
 SPEED_TRANSFER, SPEED_APPROACH = 1.0, 0.2
 BACK_OFF_ABOVE, BACK_OFF_MM = 2.0, 0.4  # CORRIGER first leaves a contact pressing harder than 2 N by 0.4 mm
 
-#: an instruction's lowering: the IR nodes of one instruction node, in the state of a lowering
-Handler = Callable[["Lowering", ast.Node], list]
+#: an instruction's lowering: the IR nodes of one instruction node, in the state of a lowering. Each
+#: handler takes its own node type, which a Callable type can only say as Any (its parameters are
+#: contravariant: a handler of ast.Saisir is not a handler of every ast.Node)
+Handler = Callable[["Lowering", Any], list]
 
 
 class Unknown(Exception):
@@ -233,6 +235,7 @@ class Lowering:
                    guards: tuple = ()) -> ir.MoveFrame:
         """The move of the repère déplaçable for a world motion ``m`` of the mover (known tool pose)."""
         tool = self.model.tool
+        assert tool is not None  # the callers move from a known pose
         offset = tool.inverse().apply(m.C)
         if m.angle > ANGLE_EPS and np.linalg.norm(offset) > 1e-9:  # §4.2.1 nv-rep-dep: the tool frame
             frame_in_tool = Pose(np.eye(3), offset)                  # translated onto the rotation centre

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from .. import ast, ir
 from ..geometry import concat
-from ..model import pose_fingerprint
+from ..model import Model, pose_fingerprint
 from ..solve import solve
 from .context import Lowering, Unknown
 
@@ -69,7 +69,7 @@ def lower_cond(cx: Lowering, ins: ast.Cond) -> list:
     model before, unless a clause always runs)."""
     start = cx.model.copy()
     clauses = []
-    result = None
+    result: Model | None = None
     exhaustive = False
     for clause in ins.clauses:
         cx.model = start.copy()
@@ -79,7 +79,11 @@ def lower_cond(cx: Lowering, ins: ast.Cond) -> list:
         clauses.append((None if clause.test is None else cx.expr(clause.test), tuple(body)))
         if exhaustive:
             break
-    cx.model = result if exhaustive else (start if result is None else result.join(start))
+    if exhaustive:
+        assert result is not None  # the clause that always runs ran
+        cx.model = result
+    else:
+        cx.model = start if result is None else result.join(start)
     return [ir.Cond(clauses=tuple(clauses), **cx.kw(ins))]
 
 

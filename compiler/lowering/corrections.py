@@ -16,9 +16,10 @@ def lower_corriger(cx: Lowering, ins: ast.Corriger) -> list:
     in the tool frame. Named entities become tool-frame constants when the pose is known; sensor
     readings and variables stay run-time expressions, and the model then forgets the mover's pose."""
     kw = cx.kw(ins)
+    assert ins.suivant is not None and ins.amplitude is not None  # the checker: E504 without them
     d = ins.suivant.direction
     rotation = ast.is_rotation(d)
-    point, vector = axis_parts(d) if rotation else (None, d.vector)
+    point, vector = axis_parts(d) if ast.is_rotation(d) else (None, d.vector)
     check_constant(cx, vector, "the rotation axis" if rotation else "the direction")
     check_constant(cx, point)
     check_constant(cx, ins.amplitude.value)
@@ -53,6 +54,7 @@ def _motion(tool: Pose | None, direction: ir.Expr, amplitude: ir.Expr, where: ir
              and isinstance(c, np.ndarray) and float(np.linalg.norm(v)) > 1e-12)
     if not known:
         return None
+    assert tool is not None  # known
     if not rotation:
         return Pose.from_translation(tool.R @ normalize(v) * float(a))
     # AMPLITUDE of a rotation is in radians (thesis §2.3.4, Annexe B)

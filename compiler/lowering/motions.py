@@ -47,7 +47,7 @@ def lower_saisir(cx: Lowering, ins: ast.Saisir) -> list:
 def lower_lacher(cx: Lowering, ins: ast.Lacher) -> list:
     """§2.3.2: the gripper, DELIER (§4.2.1), DEPLACER away."""
     kw = cx.kw(ins)
-    out = [ir.Gripper(action=ins.gripper_action, **kw)]
+    out: list[ir.Node] = [ir.Gripper(action=ins.gripper_action, **kw)]
     key = cx.model.release(hint=cx.hint)  # an unknown pose: released where it was last known
     if key is not None:
         out.append(ir.Unbind(obj=cx.model.names[key], from_=cx.tool_name, **kw))
@@ -78,11 +78,13 @@ def reach(cx: Lowering, sit, ins, *, speed: float, mode: str, via=None, garde=No
     if not sol.ok:
         cx.inconsistent(sol, sit, ins)
         return []
-    target = concat(cx.model.tool, sol.motion.pose())
+    tool = cx.model.tool
+    assert tool is not None  # the relations were found from it (the mover's pose is known)
+    target = concat(tool, sol.motion.pose())
     guards = garde_guards(cx, garde_sit, target) if garde_sit is not None else ()
     if len(rels) == 1 and rels[0].type == "frame-frame":  # §3.2: DEPLACER repère-1 A repère-2
         frames = _frame_pair(cx, sit)
-        frame_in_tool = concat(frames[0][1], cx.model.tool.inverse())
+        frame_in_tool = concat(frames[0][1], tool.inverse())
         anchor = _anchor(cx, sit)
         cx.model.move(sol.motion.pose())
         return [ir.MoveFrame(frame=frames[0][0], frame_in_tool=frame_in_tool, target=target, mode=mode,
@@ -91,7 +93,7 @@ def reach(cx: Lowering, sit, ins, *, speed: float, mode: str, via=None, garde=No
                              solved=cx.solved(sol), model_after=cx.model_after(), **anchor, **kw)]
     if cx.fixed_keys(sit) & cx.model.floating and not via_poses:
         # on a solid the run may find elsewhere: a move relative to the model's pose would not follow it
-        cx.hint = cx.model.tool
+        cx.hint = tool
         return [_reach_absolute(cx, sit, kw, speed, mode, garde_sit)]
     if via_poses:  # LM's DEPLACER r A r2 VIA …: an absolute target
         anchor = _anchor(cx, sit)
@@ -126,6 +128,7 @@ def _frame_pair(cx: Lowering, sit) -> tuple:
     a, b = cx.entity(rel.left), cx.entity(rel.right)
     if cx.owner(a) not in cx.model.mover_keys():
         a, b = b, a
+    assert isinstance(a, Frame) and isinstance(b, Frame)  # the checker: frames relate only with frames
     return ((a.name, concat(a.pose, cx.pose_of(cx.owner(a), True))),
             (b.qualified, concat(b.pose, cx.pose_of(cx.owner(b), False))))
 
@@ -224,11 +227,13 @@ def _via_poses(cx: Lowering, item) -> tuple:
 def _frame_transform(cx: Lowering, sit: ast.FrameTransform, kw, speed, mode, garde_sit) -> ir.Node:
     """(repère transformation): the frame, on the mover, moves by the transformation expressed in it
     (§3.2: LIER repère A ROBOT; DEPLACER repère DE transformation)."""
-    frame: Frame = cx.entity(sit.frame)
+    frame = cx.entity(sit.frame)
+    assert isinstance(frame, Frame)  # the checker: a REPERE
     T = transform(cx, sit.transform)
     frame_in_tool = _frame_in_tool(cx, frame)
-    motion = _frame_motion(cx, sit, cx.model.tool)
-    view = concat(cx.model.tool, motion) if motion is not None else cx.hint
+    tool = cx.model.tool
+    motion = _frame_motion(cx, sit, tool)
+    view = concat(tool, motion) if tool is not None and motion is not None else cx.hint
     guards = garde_guards(cx, garde_sit, view) if garde_sit is not None else ()
     cx.model.move(motion)
     return ir.MoveFrame(frame=frame.name, frame_in_tool=frame_in_tool or Pose.identity(), relative=T, mode=mode,
@@ -245,7 +250,9 @@ def _frame_in_tool(cx: Lowering, frame: Frame) -> Pose | None:
 def _frame_motion(cx: Lowering, sit: ast.FrameTransform, tool: Pose | None) -> Pose | None:
     """The world motion of the mover that moves ``sit``'s frame by its transformation, the tool at
     ``tool`` (None: not known before the program runs)."""
-    frame_in_tool = _frame_in_tool(cx, cx.entity(sit.frame))
+    frame = cx.entity(sit.frame)
+    assert isinstance(frame, Frame)  # the checker: a REPERE
+    frame_in_tool = _frame_in_tool(cx, frame)
     if tool is None or frame_in_tool is None:
         return None
     frame2world = concat(frame_in_tool, tool)
