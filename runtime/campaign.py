@@ -194,7 +194,8 @@ class Progress:
                 width = os.get_terminal_size(self.stream.fileno()).columns
             except (AttributeError, OSError, ValueError):
                 width = 0
-            sized = {"dynamic_ncols": True} if width > 0 else {"ncols": 80, "nrows": 24}  # a terminal without a size
+            # a terminal without a size: 80 × 24
+            sized: dict[str, bool | int] = {"dynamic_ncols": True} if width > 0 else {"ncols": 80, "nrows": 24}
             self.bar = tqdm(total=total, desc=desc, unit="trial", file=self.stream, smoothing=0.0, mininterval=0.2,
                             leave=True, **sized,
                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} trials "
@@ -206,8 +207,10 @@ class Progress:
             self._line()
 
     def _tick(self) -> None:
+        bar = self.bar
+        assert bar is not None  # the thread runs with a bar
         while not self._stop.wait(0.5):
-            self.bar.refresh()
+            bar.refresh()
 
     def _line(self) -> None:
         elapsed = time.monotonic() - self.start
@@ -375,10 +378,10 @@ def summary(entries: list[dict]) -> dict:
     names = sorted({name for e in entries for name in e.get("errors", {})})
     for name in names:
         out = {}
-        for key in ("vs_target", "vs_model"):
-            got = [e["errors"][name][key] for e in entries if e.get("errors", {}).get(name, {}).get(key)]
+        for versus in ("vs_target", "vs_model"):
+            got = [e["errors"][name][versus] for e in entries if e.get("errors", {}).get(name, {}).get(versus)]
             if got:
-                out[key] = {"mm": _stats([g[0] for g in got]), "deg": _stats([g[1] for g in got])}
+                out[versus] = {"mm": _stats([g[0] for g in got]), "deg": _stats([g[1] for g in got])}
         if out:
             pose_errors[name] = out
     sims = [e["sim_time_s"] for e in entries if e.get("sim_time_s") is not None]

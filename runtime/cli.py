@@ -573,6 +573,7 @@ def _campaign(args, loaded) -> int:
         if sweep:
             rows = C.sweep_table(c, entries)
             folder = _sweep_folder(args)
+            assert folder is not None  # a sweep's
             if not folder.exists():
                 folder.mkdir()
             files = C.sweep_files(folder)
@@ -614,7 +615,8 @@ def _interrupted_campaign(args, c, entries: list[dict], total: int, wall: float,
     from . import campaign as C
     from .controller import signal_name
 
-    e.where = f" after {len(entries)} of {total} trials"
+    # any KeyboardInterrupt (a plain one from Ctrl-C too) takes the attribute; the handler reads it with getattr
+    e.where = f" after {len(entries)} of {total} trials"  # type: ignore[attr-defined]
     if args.report is None:
         return
     report = (C.sweep_report if args.sweep is not None else C.campaign_report)(c, entries, wall)

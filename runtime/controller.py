@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -136,7 +137,7 @@ class Report:
 
     def to_json(self, *, with_trace: bool = False) -> dict:
         def entry(r: InstrRecord) -> dict:
-            out = {"line": r.line, "instr": r.instr, "node": r.node, "outcome": r.outcome,
+            out: dict[str, Any] = {"line": r.line, "instr": r.instr, "node": r.node, "outcome": r.outcome,
                    "duration_s": round(r.duration_s, 6), "peak_force": round(r.peak_force, 6)}
             if r.source_line is not None:
                 out["source_line"] = r.source_line
@@ -255,7 +256,7 @@ class Controller:
         self.report = Report(program_name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
         self.record: InstrRecord | None = None
         self._open: InstrRecord | None = None  # begun, not yet ended
-        self.current = None  # the instruction running (for failures)
+        self.current: object = None  # the instruction running (for failures): an IR node, an LM statement's site
         self._watch = None  # (guards, stop) watched at every servo step (watching)
         self.wrench = np.zeros(6)
         self.listeners: list = []  # callables(tool2world) told the measured tool pose at every reading
@@ -326,6 +327,7 @@ class Controller:
         if q_goal is not None:
             waypoints = [self.q_cmd, q_goal]
         else:
+            assert targets is not None  # a move through poses (to joints: q_goal)
             targets = [setpoint(t) for t in targets]
             try:
                 waypoints = joint_path(self.arm, self.q_cmd, self.tool_cmd, targets, mode)
@@ -341,7 +343,7 @@ class Controller:
             if i % SETTLE == 0:
                 self._collision(self.sense(), start)
         self.q_cmd = np.asarray(waypoints[-1], float)
-        self.tool_cmd = targets[-1] if q_goal is None else setpoint(self.arm.fk(self.q_cmd))
+        self.tool_cmd = targets[-1] if q_goal is None and targets is not None else setpoint(self.arm.fk(self.q_cmd))
         self.sim.command(self.q_cmd)
         for _ in range(2):  # let it come to rest
             self.sim.step(SETTLE)

@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any, Callable
 
 import numpy as np
 
@@ -35,7 +36,9 @@ __all__ = ["Executor", "Options", "OptionError", "Report", "RunFailure", "InstrR
 
 def contact_spec(n: ir.Contact) -> primitives.ContactSpec:
     """The contact function a Contact node stands for (the same as its LM call, docs/lm.md)."""
+    turn_axes: tuple[int, ...]
     if n.kind == "line-plane":
+        assert n.irot is not None  # ir.verify: a line-plane contact has its irot
         turn_axes = (primitives.IROT[n.irot][1],)
     elif n.kind == "plane-plane":
         k = n.axis if n.axis is not None else int(np.argmax(np.abs(n.direction)))
@@ -102,7 +105,9 @@ class Executor:
             self.ctl.settle()
             return self.ctl.finish(self._model_final(), list(self.model.history), started)
         except KeyboardInterrupt as e:  # SIGINT or SIGTERM (lmobj.compiler.command.interruptible)
-            e.report = self.ctl.interrupt(signal_name(e), self._model_final(), list(self.model.history), started)
+            # any KeyboardInterrupt (a plain one from Ctrl-C too) takes the attribute; lmobj run reads it with getattr
+            e.report = self.ctl.interrupt(  # type: ignore[attr-defined]
+                signal_name(e), self._model_final(), list(self.model.history), started)
             raise
 
     def _model_final(self) -> dict:
@@ -206,6 +211,8 @@ class Executor:
         if isinstance(e, ir.EEntityVector):
             ref = e.entity
             owner = self.model.pose(ref.solid.lower()) if ref.solid else Pose.identity()
+            if owner is None:  # as rels() says it
+                raise RunFailure(f"the pose of {ref.solid} is unknown", self.ctl.current)
             v = ref.direction if ref.direction is not None else ref.point
             return self.ctl.measured_tool().R.T @ (owner.R @ np.asarray(v, float))
         raise TypeError(e)  # pragma: no cover
@@ -246,6 +253,7 @@ class Executor:
         if not sol.ok:
             raise RunFailure("the situation has no solution on the run-time model: " + (sol.failure or ""),
                              self.ctl.current)
+        assert self.model.tool is not None  # the run-time model's: placed after every move
         return concat(self.model.tool, sol.motion.pose())
 
     def x_MoveFrame(self, n: ir.MoveFrame) -> None:
@@ -256,8 +264,10 @@ class Executor:
                 now = self.model.pose(n.anchor.lower())
                 if now is None:
                     raise RunFailure(f"the pose of {n.anchor} is unknown", n)
+                assert n.anchor_pose is not None  # ir.verify: an anchored MoveFrame has the anchor's pose
                 target = concat(concat(n.target, n.anchor_pose.inverse()), now)
         else:  # LM's rep * t: the repère déplaçable moves by ``relative`` expressed in itself
+            assert n.relative is not None  # ir.verify: a relative transform or a target
             F = concat(n.frame_in_tool, ctl.tool_cmd)
             target = concat(n.frame_in_tool.inverse(), concat(n.relative, F))
         if n.anchor is not None or n.model_after is None:  # not the compiler's target
@@ -390,12 +400,14 @@ class Executor:
 
 
 #: the handler of every node type that is not control flow (tests/test_dispatch.py checks it is complete)
-_HANDLERS = {ir.MoveFrame: Executor.x_MoveFrame, ir.MoveJoints: Executor.x_MoveJoints,
-             ir.RuntimeSolve: Executor.x_RuntimeSolve, ir.Gripper: Executor.x_Gripper, ir.Bind: Executor.x_Bind,
-             ir.Unbind: Executor.x_Unbind, ir.Contact: Executor.x_Contact, ir.Effort: Executor.x_Effort,
-             ir.BreakContact: Executor.x_BreakContact, ir.Correct: Executor.x_Correct, ir.Verify: Executor.x_Verify,
-             ir.Assign: Executor.x_Assign, ir.Save: Executor.x_Save, ir.Restore: Executor.x_Restore,
-             ir.WriteHistory: Executor.x_WriteHistory}
+#: (each takes its own node type: Any, as the table's values must all fit one type)
+_HANDLERS: dict[type[ir.Node], Callable[[Executor, Any], None]] = {
+    ir.MoveFrame: Executor.x_MoveFrame, ir.MoveJoints: Executor.x_MoveJoints,
+    ir.RuntimeSolve: Executor.x_RuntimeSolve, ir.Gripper: Executor.x_Gripper, ir.Bind: Executor.x_Bind,
+    ir.Unbind: Executor.x_Unbind, ir.Contact: Executor.x_Contact, ir.Effort: Executor.x_Effort,
+    ir.BreakContact: Executor.x_BreakContact, ir.Correct: Executor.x_Correct, ir.Verify: Executor.x_Verify,
+    ir.Assign: Executor.x_Assign, ir.Save: Executor.x_Save, ir.Restore: Executor.x_Restore,
+    ir.WriteHistory: Executor.x_WriteHistory}
 
 
 def _source_text(node: ir.Node) -> str:

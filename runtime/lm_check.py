@@ -83,6 +83,7 @@ class _Checker:
                 self.error(codes.LM_DECLARED_TWICE, f"`{n.span.text}` is {what}", n.span, help="give it another name")
                 continue
             if t.kind == "OBJET":
+                assert t.solid is not None  # the grammar: OBJET 'name'
                 self.sym.vars[n.key] = Var(n.span.text, D.FRAME, solid=t.solid)
                 self.sym.objects[n.key] = t.solid
                 if self.world is not None and self._solid(t.solid) is None:
@@ -95,7 +96,7 @@ class _Checker:
                 self.sym.vars[n.key] = Var(n.span.text, "TABLEAU", low=t.low, high=t.high, elem=t.elem)
             else:
                 self.sym.vars[n.key] = Var(n.span.text, t.kind)
-        solids = {}
+        solids: dict[str, str] = {}  # solid -> the first OBJET variable of it
         for key, solid in self.sym.objects.items():
             if solid in solids:
                 self.error(codes.LM_DECLARED_TWICE,
@@ -130,6 +131,7 @@ class _Checker:
                     self.error(codes.LM_TYPE_MISMATCH, f"`{s.target.span.text}` is not an array", s.target.span)
                     return
                 self.want(s.index, D.NUM)
+                assert var.elem is not None  # an array's (the grammar: TABLEAU … DE elem)
                 expected = var.elem
             if not _fits(value, expected):
                 self.error(codes.LM_TYPE_MISMATCH,

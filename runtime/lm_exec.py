@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
@@ -107,7 +108,9 @@ class LMRun:
             self.ctl.settle()
             return self.ctl.finish(self._model_final(), list(self.model.history), started)
         except KeyboardInterrupt as e:  # SIGINT or SIGTERM (lmobj.compiler.command.interruptible)
-            e.report = self.ctl.interrupt(signal_name(e), self._model_final(), list(self.model.history), started)
+            # any KeyboardInterrupt (a plain one from Ctrl-C too) takes the attribute; lmobj run reads it with getattr
+            e.report = self.ctl.interrupt(  # type: ignore[attr-defined]
+                signal_name(e), self._model_final(), list(self.model.history), started)
             raise
 
     def _model_final(self) -> dict:
@@ -120,6 +123,7 @@ class LMRun:
 
     def site(self, node=None, instr: str | None = None) -> Site:
         s = self.stmt
+        assert s is not None  # a statement is running
         return Site((node or s).span, instr or s.instr, s.source_line)
 
     def fault(self, message: str) -> RunFailure:
@@ -137,6 +141,7 @@ class LMRun:
     def act(self, node, kind: str, body, *, instr: str | None = None, threshold=None, ghosts=None):
         """Run ``body(record)`` as one entry of the report (an instruction that acts on the cell)."""
         s = self.stmt
+        assert s is not None  # a statement is running
         site = self.site(node, instr)
         text = " ".join(node.span.text.split())
         if len(text) > 100:
@@ -178,6 +183,7 @@ class LMRun:
     def set_object(self, solid: str, pose: Pose) -> None:
         m = self.model
         if solid in m.attached:
+            assert m.tool is not None  # the run-time model's: placed after every move
             m.attached[solid] = concat(pose, m.tool.inverse())
         else:
             m.poses[solid] = pose
@@ -316,6 +322,7 @@ class LMRun:
     def frame_value(self, key: str) -> Pose:
         """frame2world of a frame variable (or ROBOT, STATION, an OBJET)."""
         if key == "robot":
+            assert self.model.tool is not None  # the run-time model's: placed after every move
             return self.model.tool
         if key == "station":
             return Pose.identity()
@@ -468,6 +475,7 @@ class LMRun:
         if f == "norme":
             return float(np.linalg.norm(args[0]))
         if f == "direction":  # a vector given in a frame, as the tool frame sees it now
+            assert self.model.tool is not None  # the run-time model's: placed after every move
             return self.model.tool.R.T @ (args[0].pose.R @ np.asarray(args[1], float))
         if f == "vrfrel":
             return self.vrfrel(e, args)
@@ -685,11 +693,13 @@ _CONSTANTS = {"vx": lambda: np.array([1.0, 0.0, 0.0]), "vy": lambda: np.array([0
               "identite": lambda: Trsf(Pose.identity())}
 _COMPARE = {"=": lambda a, b: a == b, "<>": lambda a, b: a != b, "<": lambda a, b: a < b, ">": lambda a, b: a > b,
             "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b}
-_STATEMENTS = {S.Assign: LMRun.s_assign, S.MoveTo: LMRun.s_move_to, S.MoveBy: LMRun.s_move_by,
-               S.MoveAxis: LMRun.s_move_axis, S.MoveAxes: LMRun.s_move_axes, S.Bind: LMRun.s_bind,
-               S.Unbind: LMRun.s_unbind, S.Speed: LMRun.s_speed, S.Mode: LMRun.s_mode, S.Gripper: LMRun.s_gripper,
-               S.If: LMRun.s_if, S.While: LMRun.s_while, S.Fail: LMRun.s_fail, S.Save: LMRun.s_save,
-               S.Load: LMRun.s_load, S.History: LMRun.s_history, S.CallStmt: LMRun.s_call}
+#: the rule of each statement type (each takes its own type: Any, as the table's values must all fit one type)
+_STATEMENTS: dict[type[S.Stmt], Callable[[LMRun, Any], None]] = {
+    S.Assign: LMRun.s_assign, S.MoveTo: LMRun.s_move_to, S.MoveBy: LMRun.s_move_by,
+    S.MoveAxis: LMRun.s_move_axis, S.MoveAxes: LMRun.s_move_axes, S.Bind: LMRun.s_bind,
+    S.Unbind: LMRun.s_unbind, S.Speed: LMRun.s_speed, S.Mode: LMRun.s_mode, S.Gripper: LMRun.s_gripper,
+    S.If: LMRun.s_if, S.While: LMRun.s_while, S.Fail: LMRun.s_fail, S.Save: LMRun.s_save,
+    S.Load: LMRun.s_load, S.History: LMRun.s_history, S.CallStmt: LMRun.s_call}
 #: statements that act on the cell, and their kind in the report (contact functions make their own entry)
 _ACTIONS = {S.MoveTo: "move", S.MoveBy: "move", S.MoveAxis: "joints", S.MoveAxes: "joints", S.Bind: "bind",
             S.Unbind: "unbind", S.Gripper: "gripper", S.Save: "save", S.Load: "load", S.History: "history"}

@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Union
 
 from lmobj.compiler import codes
 from lmobj.compiler.diagnostics import Diagnostics
@@ -49,7 +50,7 @@ class Name(LNode):
 @dataclass(frozen=True, eq=False)
 class Index(LNode):
     name: Name
-    index: object
+    index: Expr
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,19 +61,23 @@ class Call(LNode):
 
 @dataclass(frozen=True, eq=False)
 class Neg(LNode):
-    operand: object
+    operand: Expr
 
 
 @dataclass(frozen=True, eq=False)
 class Not(LNode):
-    operand: object
+    operand: Expr
 
 
 @dataclass(frozen=True, eq=False)
 class Bin(LNode):
     op: str  # + - * / ET OU = <> < > <= >=
-    left: object
-    right: object
+    left: Expr
+    right: Expr
+
+
+#: an expression of LM
+Expr = Union[Num, Str, Name, Index, Call, Neg, Not, Bin]
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,27 +107,27 @@ class Stmt(LNode):
 @dataclass(frozen=True, eq=False)
 class Assign(Stmt):
     target: Name
-    index: object | None
-    value: object
+    index: Expr | None
+    value: Expr
 
 
 @dataclass(frozen=True, eq=False)
 class MoveTo(Stmt):
     frame: Name
-    goal: object
+    goal: Expr
     via: tuple = ()  # Names
 
 
 @dataclass(frozen=True, eq=False)
 class MoveBy(Stmt):
     frame: Name
-    transform: object
+    transform: Expr
 
 
 @dataclass(frozen=True, eq=False)
 class MoveAxis(Stmt):
     axis: int
-    value: object
+    value: Expr
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,7 +139,7 @@ class MoveAxes(Stmt):
 class Bind(Stmt):
     frame: Name
     to: Name
-    by: object | None
+    by: Expr | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,7 +150,7 @@ class Unbind(Stmt):
 
 @dataclass(frozen=True, eq=False)
 class Speed(Stmt):
-    value: object
+    value: Expr
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,20 +165,20 @@ class Gripper(Stmt):
 
 @dataclass(frozen=True, eq=False)
 class If(Stmt):
-    test: object
+    test: Expr
     then: tuple
     else_: tuple
 
 
 @dataclass(frozen=True, eq=False)
 class While(Stmt):
-    test: object
+    test: Expr
     body: tuple
 
 
 @dataclass(frozen=True, eq=False)
 class Fail(Stmt):
-    where: object  # the LM-OBJ line (an expression)
+    where: Expr  # the LM-OBJ line (an expression)
     message: str
 
 
@@ -254,6 +259,7 @@ class _Build:
         import lark
 
         if isinstance(t, lark.Token):
+            assert t.start_pos is not None and t.end_pos is not None  # the lexer's tokens have positions
             return Span(self.source, t.start_pos, t.end_pos)
         return Span(self.source, t.meta.start_pos, t.meta.end_pos)
 

@@ -17,11 +17,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lmobj.compiler import codes
 from lmobj.compiler.diagnostics import Diagnostic, Diagnostics
 from lmobj.compiler.files import is_stdio
 from lmobj.compiler.pipeline import compile_program, load_world, read_source
+
+if TYPE_CHECKING:
+    from lmobj.compiler import ir as ir_
+    from lmobj.compiler.world import World
+
+    from . import lm_check, lm_syntax
 
 KINDS = {".lmo": "lmo", ".json": "ir", ".lm": "lm"}
 
@@ -30,10 +37,10 @@ KINDS = {".lmo": "lmo", ".json": "ir", ".lm": "lm"}
 class Loaded:
     kind: str  # lmo | ir | lm
     diagnostics: list[Diagnostic] = field(default_factory=list)
-    ir: object | None = None  # an ir.Program (lmo, ir)
-    lm: object | None = None  # an lm_syntax.Program
-    symbols: object | None = None  # its lm_check.Symbols
-    world: object | None = None
+    ir: ir_.Program | None = None  # lmo, ir
+    lm: lm_syntax.Program | None = None
+    symbols: lm_check.Symbols | None = None  # the LM program's
+    world: World | None = None
     internal_error: bool = False
     error: str | None = None  # a problem with the file itself (not located in it)
     world_path: Path | None = None  # the world file read (outputs must not overwrite it)
@@ -110,11 +117,11 @@ def _load_lm(path: Path, world: Path | None) -> Loaded:
         out.lm = parse_lm(source, diags)
         if out.lm is not None:
             span = out.lm.world_span
-            if world is None and out.lm.world is None:
+            where = world if world is not None else path.parent / out.lm.world if out.lm.world is not None else None
+            if where is None:
                 diags.error(codes.LM_NO_WORLD, "this LM program names no world (MONDE 'file.lmw' ;)", out.lm.span,
                             help="give the cell with --world W.lmw")
             else:
-                where = world if world is not None else path.parent / out.lm.world
                 out.world = load_world(where, diags, None if world is not None else span)
                 out.world_path = where
             out.symbols = check_lm(out.lm, diags, out.world)

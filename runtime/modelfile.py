@@ -63,9 +63,8 @@ def load(path: Path, model):
 def _read_pose(path: Path, name: str, p) -> Pose:
     def numbers(key: str, n: int) -> list[float]:
         v = p.get(key) if isinstance(p, dict) else None
-        ok = (isinstance(v, list) and len(v) == n
-              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
-        if not ok:
+        if not (isinstance(v, list) and len(v) == n
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
             raise ValueError(f"{path}: the {key} of `{name}` is not {n} finite numbers")
         return [float(x) for x in v]
 

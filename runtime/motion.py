@@ -24,17 +24,17 @@ ACCELERATION = 4.0  # rad/s² (m/s² for prismatic joints): the default joint ac
 def time_path(waypoints: list[np.ndarray], v_max: np.ndarray, a_max: np.ndarray, dt: float):
     """(positions, velocities): arrays (n, dof) sampled every ``dt`` along the waypoints, time-optimal
     under ``|qd| <= v_max`` and ``|qdd| <= a_max``."""
-    pts = [waypoints[0]]
+    kept = [waypoints[0]]
     for w in waypoints[1:]:
-        if float(np.max(np.abs(w - pts[-1]))) > 1e-7:
-            pts.append(w)
-    if len(pts) == 1:
-        return np.array(pts), np.zeros((1, len(pts[0])))
+        if float(np.max(np.abs(w - kept[-1]))) > 1e-7:
+            kept.append(w)
+    if len(kept) == 1:
+        return np.array(kept), np.zeros((1, len(kept[0])))
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
-    pts = np.array(pts)
+    pts = np.array(kept)
     # path parameter: cumulative joint distance, so the spline does not overshoot between close points
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     s /= s[-1]

@@ -188,6 +188,7 @@ def contact(ctl, spec: ContactSpec) -> dict:
 
 
 def _imposed_rotation(ctl, spec: ContactSpec) -> float:
+    assert spec.rotation is not None  # the caller's condition
     axis, point = (np.asarray(v, float) for v in spec.rotation)
     total = 0.0
     limit = math.degrees(spec.dis_max)

@@ -18,8 +18,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import subprocess
 
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
@@ -98,7 +102,7 @@ class Recorder:
             from lmobj.compiler.files import Replacement
 
             self.output = Replacement(path)
-        self.viewer = None
+        self.viewer: subprocess.Popen[bytes] | None = None  # a live viewer this recording spawned
         try:
             sinks = [rr.FileSink(self.output.path)] if self.output is not None else []
             if spawn:
@@ -140,6 +144,7 @@ class Recorder:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.viewer.poll() is not None:
+                assert self.viewer.stderr is not None  # stderr=PIPE
                 why = (self.viewer.stderr.read() or b"").decode(errors="replace").strip().splitlines()
                 sys.stderr.write("lmobj run: warning: the Rerun viewer did not start"
                                  f"{': ' + why[-1] if why else ''}; the run goes on\n")

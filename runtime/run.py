@@ -106,14 +106,13 @@ def execute(program, world, options: Options, *, model_dir: Path | None = None, 
             client: int | None = None, camera: dict | None = None, gui_hold: float | None = None) -> Report:
     """Run a lowered program in a new PyBullet client (closed afterwards), or in ``client``."""
     own = client is None
-    if own:
-        client = connect(options.gui, camera)
+    pb = connect(options.gui, camera) if client is None else client
     try:
-        ex = Executor(program, world, client, options, model_dir=model_dir, recorder=recorder)
+        ex = Executor(program, world, pb, options, model_dir=model_dir, recorder=recorder)
         return ex.run()
     finally:
         if own:
-            _close(client, options, gui_hold)
+            _close(pb, options, gui_hold)
 
 
 def execute_lm(program, symbols, world, options: Options, *, model_dir: Path | None = None, recorder=None,
@@ -122,13 +121,12 @@ def execute_lm(program, symbols, world, options: Options, *, model_dir: Path | N
     from .lm_exec import LMRun
 
     own = client is None
-    if own:
-        client = connect(options.gui, camera)
+    pb = connect(options.gui, camera) if client is None else client
     try:
-        return LMRun(program, symbols, world, client, options, model_dir=model_dir, recorder=recorder).run()
+        return LMRun(program, symbols, world, pb, options, model_dir=model_dir, recorder=recorder).run()
     finally:
         if own:
-            _close(client, options, gui_hold)
+            _close(pb, options, gui_hold)
 
 
 def execute_loaded(loaded, options: Options, *, model_dir: Path | None = None, recorder=None,

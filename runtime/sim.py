@@ -105,7 +105,8 @@ class SimWorld:
                 continue
             self.bodies[solid.name] = self._add_solid(solid, true_poses[solid.name])
         self.robot = self._add_robot(world.robot)
-        self.welds: dict[str, tuple[int, str | None]] = {}  # object -> (constraint, solid or None: the tool)
+        # object -> (constraint: None for a solid without a body, solid or None: the tool)
+        self.welds: dict[str, tuple[int | None, str | None]] = {}
         self.held: str | None = None
 
     # -- building ----------------------------------------------------------------------------------

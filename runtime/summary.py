@@ -30,7 +30,7 @@ def rpy_deg(quaternion) -> tuple[float, float, float]:
     else:  # pitch ±90°: roll and yaw turn about one axis; all of it is yaw
         roll = 0.0
         yaw = math.atan2(-float(R[0, 1]), float(R[1, 1]))
-    return tuple(_clean(math.degrees(a)) for a in (roll, pitch, yaw))
+    return _clean(math.degrees(roll)), _clean(math.degrees(pitch)), _clean(math.degrees(yaw))
 
 
 def _clean(deg: float) -> float:

@@ -54,7 +54,7 @@ def _feature_points(f) -> np.ndarray:
 def features_named_in(text: str) -> set[str]:
     """The feature names of the ``(A SUR B)`` relations quoted in a program's text (an LM program's
     ECHEC messages and comments carry them)."""
-    names = set()
+    names: set[str] = set()
     for m in re.finditer(r"\(\s*([^\s()']+)\s+SUR\s+([^\s()']+?)\s*\)", text, re.I):
         names.update(m.groups())
     return names
@@ -75,7 +75,7 @@ def work_area(world, features=()) -> tuple[np.ndarray, np.ndarray]:
         if solid is tool or (solid is not None and solid.pose is None):
             continue  # on the tool: it goes where the parts are
         local = _feature_points(f)
-        points.append(solid.pose.apply(local) if solid is not None else local)
+        points.append(solid.pose.apply(local) if solid is not None and solid.pose is not None else local)
         if solid is not None:
             owners.add(solid.name)
     for s in world.solids:
