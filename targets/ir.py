@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from lmobj.compiler.source import SourceFile, Span
 
 FORMAT = "lmobj-ir/1"
 DECIMALS = 10
+
+#: a JSON object as :mod:`json` reads and writes it
+JSON = dict[str, Any]
 
 
 def _rounded(x):
@@ -74,8 +78,8 @@ def expr(e) -> dict:
     raise TypeError(e)  # pragma: no cover
 
 
-def entity(e: ir.EntityRef) -> dict:
-    out = {"name": e.name, "solid": e.solid, "kind": e.kind, "real": e.real, "point": _v(e.point)}
+def entity(e: ir.EntityRef) -> JSON:
+    out: JSON = {"name": e.name, "solid": e.solid, "kind": e.kind, "real": e.real, "point": _v(e.point)}
     if e.direction is not None:
         out["direction"] = _v(e.direction)
     if e.quaternion is not None:
@@ -97,9 +101,9 @@ def guard(g: ir.Guard) -> dict:
     return {"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold, "garde": g.garde}
 
 
-def node(n: ir.Node) -> dict:
-    out = {"node": type(n).__name__, "instr": n.instr, "line": n.line, "column": n.column,
-           "span": None if n.span is None else [n.span.start, n.span.end]}
+def node(n: ir.Node) -> JSON:
+    out: JSON = {"node": type(n).__name__, "instr": n.instr, "line": n.line, "column": n.column,
+                 "span": None if n.span is None else [n.span.start, n.span.end]}
     if isinstance(n, ir.Motion):
         s = n.solved
         out.update({
@@ -372,7 +376,7 @@ class _Reader:
     def node(self, d) -> ir.Node:
         kind = d["node"]
         self.where = f"{kind} node (line {d.get('line')})"
-        kw = {"instr": str(d["instr"]), "span": self.span(d)}
+        kw: JSON = {"instr": str(d["instr"]), "span": self.span(d)}
         if kind in _MOTIONS:
             mover = tuple(str(m) for m in d["mover"])
             after = d.get("model_after")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import re
 import unicodedata
+from typing import Any, Callable
 
 import numpy as np
 
@@ -63,7 +64,7 @@ def _is_identity(p: Pose) -> bool:
 class _Names:
     """Source names to LM identifiers: accents stripped, `-` and `.` become `_`, collisions numbered."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.by_source: dict[str, str] = {}
         self.used: set[str] = set(D.KEYWORDS)
 
@@ -229,6 +230,7 @@ class _Writer:
         def ref(ent: ir.EntityRef) -> str:
             owner = self.owner(ent.solid)
             if ent.kind == "frame":  # the frame itself: its pose in its solid
+                assert ent.quaternion is not None  # a frame's orientation
                 frame = Pose.from_quaternion(ent.quaternion, ent.point)
                 return f"'repere', {owner} * {transform(frame)}, {vect(np.zeros(3))}, {vect(np.zeros(3))}"
             d = ent.direction if ent.direction is not None else np.zeros(3)
@@ -258,9 +260,11 @@ class _Writer:
         if n.target is not None:
             if n.target_frame is not None:  # frame on frame, as §3.2 writes it: where the mobile frame goes
                 goal_pose = n.target_frame_pose
+                assert goal_pose is not None  # the lowering gives the target frame's pose with its name
             else:  # an absolute target of the mobile frame
                 goal_pose = concat(fit, n.target)
             if n.anchor is not None:  # relative to a solid CORRIGER may correct: it follows that solid
+                assert n.anchor_pose is not None  # ir.verify: an anchored MoveFrame has the anchor's pose
                 goal = f"{self.solid(n.anchor)} * {transform(concat(goal_pose, n.anchor_pose.inverse()))}"
             elif n.target_frame is not None:
                 goal = self.frame(n.target_frame, goal_pose)
@@ -270,6 +274,7 @@ class _Writer:
             vias = [self.frame(f"{stem}_via{i}", concat(fit, p)) for i, p in enumerate(n.via, start=1)]
             self._move(n, mobile, "A", goal, vias)
             return
+        assert n.relative is not None  # ir.verify: a relative transform or a target
         if _is_identity(n.relative) and not n.guards:
             self.say("{ deja en situation : pas de mouvement }")
             return
@@ -358,6 +363,7 @@ class _Writer:
             if n.sensor != k and aligned:
                 raise _Refuse(f"a contact along {'xyz'[k]} watched by sensor {n.sensor}")
             if n.kind == "line-plane":
+                assert n.irot is not None  # ir.verify: a line-plane contact has its irot
                 i, j = D.IRS[n.irot]
                 if not aligned or "xyz".index(i) != k:
                     self.say(f"iret := drteplv({frame}, {n.sensor}, {axis}, {seuil}, {dismax}, {n.irot}, {tabs}) ;")
@@ -545,12 +551,14 @@ _TYPES = {"number": "REEL", "boolean": "BOOLEEN", "vector": "VECTEUR"}
 #: VRFREL's entity kinds (a real face's normal is oriented, an AXE's direction too)
 _KIND_NAMES = {(ir_kind, real): name for name, (ir_kind, real) in D.ENTITY_KINDS.items() if name != "repere"}
 _KIND_NAMES["axis", True] = "axe"
-_HANDLERS = {ir.MoveFrame: _Writer.n_MoveFrame, ir.MoveJoints: _Writer.n_MoveJoints, ir.Gripper: _Writer.n_Gripper,
-             ir.Bind: _Writer.n_Bind, ir.Unbind: _Writer.n_Unbind, ir.Contact: _Writer.n_Contact,
-             ir.Effort: _Writer.n_Effort, ir.BreakContact: _Writer.n_BreakContact, ir.Correct: _Writer.n_Correct,
-             ir.RuntimeSolve: _Writer.n_RuntimeSolve, ir.Save: _Writer.n_Save, ir.Restore: _Writer.n_Restore,
-             ir.WriteHistory: _Writer.n_WriteHistory, ir.Assign: _Writer.n_Assign, ir.Verify: _Writer.n_Verify,
-             ir.While: _Writer.n_While, ir.Cond: _Writer.n_Cond}
+#: the writer of each node type (each takes its own type: Any, as the table's values must all fit one type)
+_HANDLERS: dict[type[ir.Node], Callable[[_Writer, Any], None]] = {
+    ir.MoveFrame: _Writer.n_MoveFrame, ir.MoveJoints: _Writer.n_MoveJoints, ir.Gripper: _Writer.n_Gripper,
+    ir.Bind: _Writer.n_Bind, ir.Unbind: _Writer.n_Unbind, ir.Contact: _Writer.n_Contact,
+    ir.Effort: _Writer.n_Effort, ir.BreakContact: _Writer.n_BreakContact, ir.Correct: _Writer.n_Correct,
+    ir.RuntimeSolve: _Writer.n_RuntimeSolve, ir.Save: _Writer.n_Save, ir.Restore: _Writer.n_Restore,
+    ir.WriteHistory: _Writer.n_WriteHistory, ir.Assign: _Writer.n_Assign, ir.Verify: _Writer.n_Verify,
+    ir.While: _Writer.n_While, ir.Cond: _Writer.n_Cond}
 
 
 def emit(program: ir.Program, out, *, emit_src: bool = False, out_dir=None) -> list:
