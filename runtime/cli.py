@@ -582,6 +582,7 @@ def _campaign(args, loaded) -> int:
         if sweep:
             rows = C.sweep_table(c, entries)
             folder = _sweep_folder(args)
+            assert folder is not None  # a sweep's
             if not folder.exists():
                 folder.mkdir()
             files = C.sweep_files(folder)
@@ -605,11 +606,11 @@ def _campaign(args, loaded) -> int:
         recorded = [e["recording"] for e in entries if e.get("recording")]
         if recorded:
             text += f"recorded {len(recorded)} failed trial{'s' * (len(recorded) != 1)} in {args.rerun_failures}\n"
-        for e in entries:
-            if e.get("recording_error"):
-                sys.stderr.write(f"lmobj run: error: trial {e['index']}: {e['recording_error']}\n")
         sys.stdout.write(text)
         sys.stdout.flush()
+    for entry in entries:
+        if entry.get("recording_error"):
+            sys.stderr.write(f"lmobj run: error: trial {entry['index']}: {entry['recording_error']}\n")
     if any(e["outcome"] == "error" for e in entries):
         sys.stderr.write("lmobj run: internal error in "
                          f"{sum(e['outcome'] == 'error' for e in entries)} trial(s) (a bug in lmobj; please report "
@@ -626,7 +627,8 @@ def _interrupted_campaign(args, c, entries: list[dict], total: int, wall: float,
     from . import campaign as C
     from .controller import signal_name
 
-    e.where = f" after {len(entries)} of {total} trials"
+    # any KeyboardInterrupt (a plain one from Ctrl-C too) takes the attribute; the handler reads it with getattr
+    e.where = f" after {len(entries)} of {total} trials"  # type: ignore[attr-defined]
     if args.report is None:
         return
     report = (C.sweep_report if args.sweep is not None else C.campaign_report)(c, entries, wall)

@@ -19,8 +19,12 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import subprocess
 
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
@@ -133,7 +137,7 @@ class Recorder:
             from lmobj.compiler.files import Replacement
 
             self.output = Replacement(path)
-        self.viewer = None
+        self.viewer: subprocess.Popen[bytes] | None = None  # a live viewer this recording spawned
         try:
             sinks = [rr.FileSink(self.output.path)] if self.output is not None else []
             if spawn:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from lmobj.compiler.source import SourceFile, Span
 
 FORMAT = "lmobj-ir/1"
 DECIMALS = 10
+
+#: a JSON object as :mod:`json` reads and writes it
+JSON = dict[str, Any]
 
 
 def _rounded(x):
@@ -74,8 +78,8 @@ def expr(e) -> dict:
     raise TypeError(e)  # pragma: no cover
 
 
-def entity(e: ir.EntityRef) -> dict:
-    out = {"name": e.name, "solid": e.solid, "kind": e.kind, "real": e.real, "point": _v(e.point)}
+def entity(e: ir.EntityRef) -> JSON:
+    out: JSON = {"name": e.name, "solid": e.solid, "kind": e.kind, "real": e.real, "point": _v(e.point)}
     if e.direction is not None:
         out["direction"] = _v(e.direction)
     if e.quaternion is not None:
@@ -97,9 +101,9 @@ def guard(g: ir.Guard) -> dict:
     return {"relation": g.text, "sensor": ir.SENSORS[g.sensor], "threshold": g.threshold, "garde": g.garde}
 
 
-def node(n: ir.Node) -> dict:
-    out = {"node": type(n).__name__, "instr": n.instr, "line": n.line, "column": n.column,
-           "span": None if n.span is None else [n.span.start, n.span.end]}
+def node(n: ir.Node) -> JSON:
+    out: JSON = {"node": type(n).__name__, "instr": n.instr, "line": n.line, "column": n.column,
+                 "span": None if n.span is None else [n.span.start, n.span.end]}
     if isinstance(n, ir.Motion):
         s = n.solved
         out.update({
@@ -270,6 +274,13 @@ class _Reader:
             raise FormatError("a zero quaternion")
         return Pose.from_quaternion(q / np.linalg.norm(q), self.vec(p["position"]))
 
+    def given_pose(self, p, what: str) -> Pose:
+        """A pose that may not be null (``what`` it is, for the message)."""
+        pose = self.pose(p)
+        if pose is None:
+            raise FormatError(f"{self.where}: {what} is null")
+        return pose
+
     def sensor(self, s) -> int:
         if s not in ir.SENSORS:
             raise FormatError(f"{s!r} is not a sensor ({', '.join(ir.SENSORS)})")
@@ -321,6 +332,10 @@ class _Reader:
         kind = e["kind"]
         if kind not in ("point", "line", "axis", "plane", "frame", "vector"):
             raise FormatError(f"unknown entity kind {kind!r}")
+        if kind in ("line", "axis", "plane") and e.get("direction") is None:
+            raise FormatError(f"{kind} {e.get('name')!r} has no direction")
+        if kind == "frame" and e.get("quaternion") is None:
+            raise FormatError(f"frame {e.get('name')!r} has no quaternion")
         return ir.EntityRef(str(e["name"]), None if e["solid"] is None else str(e["solid"]), kind, bool(e["real"]),
                             self.vec(e["point"]), None if e.get("direction") is None else self.vec(e["direction"]),
                             None if e.get("quaternion") is None else self.vec(e["quaternion"], 4),
@@ -361,7 +376,7 @@ class _Reader:
     def node(self, d) -> ir.Node:
         kind = d["node"]
         self.where = f"{kind} node (line {d.get('line')})"
-        kw = {"instr": str(d["instr"]), "span": self.span(d)}
+        kw: JSON = {"instr": str(d["instr"]), "span": self.span(d)}
         if kind in _MOTIONS:
             mover = tuple(str(m) for m in d["mover"])
             after = d.get("model_after")
@@ -369,9 +384,10 @@ class _Reader:
                 (str(n), self.pose(p)) for n, p in after.items()))
         if kind == "MoveFrame":
             return ir.MoveFrame(
-                frame=str(d["frame"]), frame_in_tool=self.pose(d["frame_in_tool"]), relative=self.pose(d["relative"]),
-                target=self.pose(d["target"]), mode=str(d["mode"]), speed=self.num(d["speed"]),
-                via=tuple(self.pose(p) for p in d["via"]), guards=tuple(self.guard(g) for g in d["guards"]),
+                frame=str(d["frame"]), frame_in_tool=self.given_pose(d["frame_in_tool"], "frame_in_tool"),
+                relative=self.pose(d["relative"]), target=self.pose(d["target"]), mode=str(d["mode"]),
+                speed=self.num(d["speed"]), via=tuple(self.given_pose(p, "a via pose") for p in d["via"]),
+                guards=tuple(self.guard(g) for g in d["guards"]),
                 target_frame=d.get("target_frame"), target_frame_pose=self.pose(d.get("target_frame_pose")),
                 relations=tuple(self.relation(r) for r in d["relations"]), anchor=d.get("anchor"),
                 anchor_pose=self.pose(d.get("anchor_pose")), **kw)

@@ -65,7 +65,8 @@ def test_the_verifier_accepts_a_well_formed_program():
     (contact(direction=np.array([0.0, 0.0, 2.0])), "direction not unit"),
     (contact(kind="line-plane", irot=None), "irot None"),
     (contact(kind="line-plane", irot=7), "irot 7"),
-    (ir.Correct(instr="CORRIGER", mover=("robot",), corrects=("nowhere",)), "corrects an unknown solid"),
+    (ir.Correct(instr="CORRIGER", mover=("robot",), direction=ir.ENum(1.0), amplitude=ir.ENum(1.0),
+                corrects=("nowhere",)), "corrects an unknown solid"),
     (ir.Gripper(instr="SAISIR", action="SERRER"), "gripper SERRER"),
     (ir.Bind(instr="SAISIR", obj="fantome", to="robot"), "unknown solid fantome"),
     (ir.Unbind(instr="LACHER", obj="fantome", from_="robot"), "unknown solid fantome"),
@@ -88,6 +89,38 @@ def test_an_ir_file_that_breaks_an_invariant_is_refused(tmp_path):
     node["dis_max"] = 0.0
     with pytest.raises(FormatError, match="the IR breaks an invariant: .*contact parameters"):
         load(json.dumps(data), str(tmp_path / "simplifie.json"))
+
+
+@pytest.mark.parametrize("break_it, message", [
+    (lambda d: _first(d, "MoveFrame").update(frame_in_tool=None), "frame_in_tool is null"),
+    (lambda d: _first(d, "MoveFrame").update(via=[None]), "a via pose is null"),
+    (lambda d: d["instructions"].append(_verify({"name": "cube.r-prise", "solid": "cube", "kind": "frame",
+                                                 "real": False, "point": [0, 0, 25]})),
+     "frame 'cube.r-prise' has no quaternion"),
+    (lambda d: d["instructions"].append(_verify({"name": "table.dessus", "solid": "table", "kind": "plane",
+                                                 "real": True, "point": [0, 0, 20]})),
+     "plane 'table.dessus' has no direction"),
+], ids=["frame_in_tool", "via", "frame quaternion", "plane direction"])
+def test_an_ir_file_without_a_pose_or_a_direction_that_a_run_needs_is_refused(tmp_path, break_it, message):
+    """Before, these read back and the run ended in an internal error (a None pose or quaternion)."""
+    from lmobj.targets.ir import FormatError, load
+
+    r = compile_program(EXAMPLES / "cube" / "cube.lmo", target="ir", out_dir=tmp_path)
+    assert r.ok, r.diagnostics
+    data = json.loads(r.output)
+    break_it(data)
+    with pytest.raises(FormatError, match=message):
+        load(json.dumps(data), str(tmp_path / "cube.json"))
+
+
+def _first(data: dict, kind: str) -> dict:
+    return next(n for n in data["instructions"] if n["node"] == kind)
+
+
+def _verify(entity: dict) -> dict:
+    return {"node": "Verify", "instr": "VRF-SITUATION", "line": None, "column": None, "span": None,
+            "test": {"verify": [{"relation": "(a SUR b)", "mover": entity, "fixed": entity}], "tol_mm": 1.0,
+                     "tol_rad": 0.01}}
 
 
 def test_the_compiler_verifies_what_it_lowers(monkeypatch):
