@@ -253,14 +253,18 @@ class Controller:
         self.sim.reset_joints(q0)
         self.q_cmd = q0
         self.tool_cmd = setpoint(self.arm.fk(q0))
-        self.report = Report(program_name, true_start={n: pose_json(p) for n, p in self.true_start.items()})
+        self.report = Report(program_name)
         self.record: InstrRecord | None = None
         self._open: InstrRecord | None = None  # begun, not yet ended
         self.current: object = None  # the instruction running (for failures): an IR node, an LM statement's site
         self._watch = None  # (guards, stop) watched at every servo step (watching)
         self.wrench = np.zeros(6)
         self.listeners: list = []  # callables(tool2world) told the measured tool pose at every reading
-        self.sim.step(50)  # let the solids settle on their supports
+        # the solids settle on their supports: the program starts where they came to rest
+        bodies = self.sim.bodies  # a solid without components (a frame alone) has no body
+        self.sim.settle([s.name for s in world.solids if not s.is_fixed and s.name in bodies])
+        self.report.true_start = {n: pose_json(self.sim.solid_pose(n) if n in bodies else p)
+                                  for n, p in self.true_start.items()}
 
     def start(self, features=()) -> None:
         """The first reading (and the recording's static scene)."""

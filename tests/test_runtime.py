@@ -389,3 +389,14 @@ def test_setpoints_have_the_controllers_resolution():
     assert np.array_equal(sa.t, sb.t) and np.array_equal(sa.R, sb.R)
     assert float(np.abs(sa.t - a.t).max()) <= 5e-7 and float(np.abs(sa.R - a.R).max()) < 1e-9
     assert np.array_equal(setpoint(sa).t, sa.t)
+
+
+def test_the_start_is_where_the_parts_settled(tmp_path):
+    """A part displaced 5 mm above its support falls onto it before the program starts; the report's
+    true_start said where it was put (5 mm up), not where the program found it."""
+    from lmobj.runtime.load import load
+    from lmobj.runtime.run import execute_loaded
+
+    loaded = load(EX / "annexe-a" / "simplifie.lmo")
+    report = execute_loaded(loaded, Options(displace=(("bloc", (0.0, 0.0, 5.0)),)), model_dir=tmp_path)
+    assert abs(report.true_start["bloc"]["position"][2] - 20.0) < 0.1, report.true_start["bloc"]
