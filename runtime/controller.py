@@ -260,6 +260,7 @@ class Controller:
         self._watch = None  # (guards, stop) watched at every servo step (watching)
         self.wrench = np.zeros(6)
         self.listeners: list = []  # callables(tool2world) told the measured tool pose at every reading
+        self.released: set[str] = set()  # let go since the last transfer: free to fall (not "pushed")
         # the solids settle on their supports: the program starts where they came to rest
         bodies = self.sim.bodies  # a solid without components (a frame alone) has no body
         self.sim.settle([s.name for s in world.solids if not s.is_fixed and s.name in bodies])
@@ -338,6 +339,7 @@ class Controller:
                 waypoints = joint_path(self.arm, self.q_cmd, self.tool_cmd, targets, mode)
             except Unreachable as e:
                 raise self.failure(str(e)) from None
+        others = self._loose_poses()
         v = self.arm.velocity * speed
         a = np.full(self.arm.dof, self.options.acceleration * speed)
         qs, qds = time_path(waypoints, v, a, TIME_STEP)
@@ -354,6 +356,28 @@ class Controller:
             self.sim.step(SETTLE)
             self._collision(self.sense(), start)
         self._arrived()
+        self._nothing_pushed(others)
+
+    def _loose_poses(self) -> dict[str, Pose]:
+        """The true poses of the movable solids that the robot does not carry, but for those let go
+        since the last transfer (a part released where it does not rest falls: not a collision)."""
+        skip, self.released = self.sim.carried() | self.released, set()
+        return {s.name: self.sim.solid_pose(s.name) for s in self.world.solids
+                if not s.is_fixed and s.name in self.sim.bodies and s.name not in skip}
+
+    def _nothing_pushed(self, before: dict[str, Pose]) -> None:
+        """A transfer moves nothing but what the robot carries: a movable solid it pushed or knocked
+        (a light part can be shoved along at a force the collision threshold never sees) stops the
+        program, as an unexpected contact."""
+        pos_mm, ang_deg = self.world.uncertainty
+        for name, pose in before.items():
+            now = self.sim.solid_pose(name)
+            dist = float(np.linalg.norm(now.t - pose.t))
+            cos = max(-1.0, min(1.0, (float(np.trace(now.R.T @ pose.R)) - 1.0) / 2.0))
+            ang = math.degrees(math.acos(cos))
+            if dist > max(pos_mm, ARRIVAL_MM) or ang > max(ang_deg, ARRIVAL_DEG):
+                raise self.failure(f"an unexpected contact: the transfer moved `{name}` by {dist:.1f} mm and "
+                                   f"{ang:.1f}° (it is in the way)")
 
     def _within_limits(self, q) -> None:
         """A joint goal (DEPLACER-AXES, DEPLACER-AXE, an IR MoveJoints) within the robot's joint limits,
@@ -458,6 +482,8 @@ class Controller:
         self.sim.attach(obj, to, shift=shift, tool2world=self.measured_tool())
 
     def detach(self, obj: str) -> None:
+        carried = self.sim.carried()
+        self.released |= carried if obj in carried else {obj}  # falls or settles in the next transfer
         self.sim.detach(obj)
 
     # -- instructions in the report --------------------------------------------------------------------

@@ -400,3 +400,28 @@ def test_the_start_is_where_the_parts_settled(tmp_path):
     loaded = load(EX / "annexe-a" / "simplifie.lmo")
     report = execute_loaded(loaded, Options(displace=(("bloc", (0.0, 0.0, 5.0)),)), model_dir=tmp_path)
     assert abs(report.true_start["bloc"]["position"][2] - 20.0) < 0.1, report.true_start["bloc"]
+
+
+@pytest.mark.parametrize("target", ["ir", "lm"])
+def test_a_transfer_that_pushes_a_loose_part_fails(tmp_path, target):
+    """The held cube shoved a light 30 mm block 136 mm out of its way at a force the collision
+    threshold never saw (0.4 N), and the run said ok. A transfer moves nothing but what the robot
+    carries: the run stops there, naming what it moved. A part let go just before (LACHER) may fall."""
+    from lmobj.runtime.load import load
+    from lmobj.runtime.run import execute_loaded
+
+    world = (EX / "annexe-a" / "annexe-a.lmw").read_text(encoding="utf-8")
+    (tmp_path / "annexe-a.lmw").write_text(world + "(SOLIDE gene (POSE (350 130 15))\n"
+                                           "  (BOITE corps (DIMENSIONS 30 30 30)))\n", encoding="utf-8")
+    program = tmp_path / "p.lmo"
+    program.write_text('(INIT-GEO "annexe-a.lmw")\n(SAISIR (r-robot SUR r-prise0))\n'
+                       "(REALISER-S (r-robot (TRANSLAT (0 0 -1) 10)))\n"
+                       "(REALISER-S (r-robot (TRANSLAT (0 1 0) 120)))\n(FIN-GEO)\n", encoding="utf-8")
+    path = program
+    if target == "lm":
+        path = tmp_path / "p.lm"
+        path.write_text(compile_program(program, target="lm", emit_src=True).output, encoding="utf-8")
+    report = execute_loaded(load(path), Options(), model_dir=tmp_path)
+    assert report.status == "failed", report.true_final["gene"]
+    assert report.failure.get("source_line", report.failure["line"]) == 4
+    assert "the transfer moved `gene`" in report.failure["message"]
