@@ -291,9 +291,10 @@ def _reached(cx: Lowering, ins, p: Primitive, rotation_frame: np.ndarray, rotati
         rot_axis, rot_point, angle = rotation
         R = axis_angle_to_matrix(start.R @ rot_axis, angle)
         centre, dirs = start.apply(rot_point), []
-    else:
+    else:  # the seek is made before the turn (runtime/primitives.py): along the tool's direction then;
+        # turning about the rotation frame carried by the seek composes to R (x − c) + c + t, t along it
         R, centre, dirs = p.sol.motion.R, start.apply(rotation_frame), [start.R @ p.seek]
-    dirs = [R @ d for d in dirs + [start.R @ m.direction for m in p.maintained]]
+    dirs = dirs + [R @ (start.R @ m.direction) for m in p.maintained]  # the kept contacts: after the turn
     reached = contact.reached(p.rels, R, centre, dirs)
     if reached is None:
         cx.diags.warning(codes.CONTACT_MOVE_MISSES_POSE,
