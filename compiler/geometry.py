@@ -80,6 +80,17 @@ def concat(A2B: Pose, B2C: Pose) -> Pose:
     return Pose(B2C.R @ A2B.R, B2C.R @ A2B.t + B2C.t)
 
 
+def pose_to_json(p: Pose | None, decimals: tuple[int, int] | None = None) -> dict[str, list[float]] | None:
+    """``{"position": [x, y, z] (mm), "quaternion": [w, x, y, z]}``, the pose of every JSON document the
+    project writes (the IR, run reports, model files); ``decimals`` (position, quaternion) rounds them."""
+    if p is None:
+        return None
+    t, q = [float(v) for v in p.t], [float(v) for v in p.quaternion()]
+    if decimals is not None:
+        t, q = [round(v, decimals[0]) for v in t], [round(v, decimals[1]) for v in q]
+    return {"position": t, "quaternion": q}
+
+
 def normalize(v: ArrayLike, *, eps: float = 1e-12) -> np.ndarray:
     """``v / |v|`` (any shape, as floats); raises ``ValueError`` when ``|v| <= eps``."""
     v = np.asarray(v, dtype=float)

@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat, matrix_to_quaternion, quaternion_to_matrix
+from lmobj.compiler.geometry import (Pose, axis_angle_to_matrix, concat, matrix_to_quaternion, pose_to_json,
+                                     quaternion_to_matrix)
 from lmobj.compiler.ir import SPEED_FINE  # a Cartesian move this slow or slower is a fine motion
 
 from .arm import Arm, Unreachable
@@ -168,9 +169,8 @@ def signal_name(e: KeyboardInterrupt) -> str:
 
 
 def pose_json(p: Pose | None) -> dict | None:
-    if p is None:
-        return None
-    return {"position": [round(float(v), 6) for v in p.t], "quaternion": [round(float(v), 8) for v in p.quaternion()]}
+    """A pose in a run report: 1e-6 mm, 8 decimals of the quaternion."""
+    return pose_to_json(p, (6, 8))
 
 
 def _unit(rng: np.random.Generator) -> np.ndarray:

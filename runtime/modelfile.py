@@ -8,13 +8,11 @@ import json
 import math
 from pathlib import Path
 
-from lmobj.compiler.geometry import Pose
+from lmobj.compiler.geometry import Pose, pose_to_json
 
 FORMAT = "lmobj-model/1"
 
 
-def _pose(p):
-    return None if p is None else {"position": [float(v) for v in p.t], "quaternion": [float(v) for v in p.quaternion()]}
 
 
 def save(path: Path, model) -> None:
@@ -22,7 +20,7 @@ def save(path: Path, model) -> None:
 
     names = model.names
     obj = {"format": FORMAT,
-           "solids": {names[k]: _pose(model.pose(k)) for k in sorted(names) if k != model.tool_key},
+           "solids": {names[k]: pose_to_json(model.pose(k)) for k in sorted(names) if k != model.tool_key},
            "held": names[model.held] if model.held else None,
            "groups": [sorted(names[k] for k in g) for g in sorted(model.groups, key=sorted)],
            "history": list(model.history)}

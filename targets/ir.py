@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from lmobj.compiler import ir
-from lmobj.compiler.geometry import Pose
+from lmobj.compiler.geometry import Pose, pose_to_json
 from lmobj.compiler.source import SourceFile, Span
 
 FORMAT = "lmobj-ir/1"
@@ -47,9 +47,7 @@ def _v(a) -> list:
 
 
 def pose(p: Pose | None):
-    if p is None:
-        return None
-    return {"position": _v(p.t), "quaternion": _v(p.quaternion())}
+    return pose_to_json(p)  # rounded with the document (_rounded)
 
 
 def expr(e) -> dict:
