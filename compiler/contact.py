@@ -38,6 +38,10 @@ from .geometry import Pose, axis_angle_to_matrix, concat, reject
 from .nearest import Rows, quaternion
 from .solve import Geo, Motion, Rel, relation_residual
 
+#: the thesis's contact values (§4.3.1 examples, §2.4.2), the IR's and the LM's (lm_dialect) alike
+FORCE = 15.0  # N: contact threshold
+EPS = 3.0  # N: margin on the threshold
+MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm off the rotation centre
 SNAP_MAX_DEG = 10.0  # a SUIVANT translation this close to a tool axis may be sought along the axis
 ANGLE_EPS = 1e-12  # rad: a smaller rotation is none
 OBLIQUE_TAN = 0.1  # a sideways shift of a tenth of the normal uncertainty: 5.7° off the normal

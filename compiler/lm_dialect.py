@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
+#: what the functions without an ``eps`` or moment argument use: the thesis's values (§4.3.1, §2.4.2),
+#: those the compiler gives the IR
+from .contact import EPS, MOMENT  # noqa: F401 - part of the dialect's vocabulary
+
 #: sensor numbers (thesis §4.3.1: 0 = Fx, 1 = Fy, 2 = Fz) and the state variables that read them
 SENSORS = ("FX", "FY", "FZ", "MX", "MY", "MZ")
-#: what the functions without an ``eps`` or moment argument use (the thesis's values, §4.3.1)
-EPS = 3.0  # N: margin on a contact threshold
-MOMENT = 0.05  # N·m: a moment below this is cancelled (§2.4.2)
 
 NUM, REAL, BOOL, VEC, FRAME, TRSF, STR, QUAT = "ENTIER", "REEL", "BOOLEEN", "VECTEUR", "REPERE", \
     "TRANSFORMATION", "CHAINE", "QUATERNION"

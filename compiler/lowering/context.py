@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import ast, codes, ir
 from ..check import TypedProgram
-from ..contact import ANGLE_EPS
+from ..contact import ANGLE_EPS, EPS, FORCE, MOMENT  # noqa: F401 - re-exported by lowering
 from ..diagnostics import Diagnostic, Diagnostics, LanguageError, Severity
 from ..geometry import Pose, concat
 from ..kinematics import initial_configuration, tool_pose
@@ -28,9 +28,6 @@ from ..situations import entity_ref, geo
 from ..solve import Motion, Rel, Solution
 from ..world import Entity
 
-FORCE = 15.0  # N: contact threshold (the thesis's values, §4.3.1 examples)
-EPS = 3.0  # N: margin on the threshold
-MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm off the rotation centre
 SPEED_TRANSFER, SPEED_APPROACH = 1.0, 0.2
 BACK_OFF_ABOVE, BACK_OFF_MM = 2.0, 0.4  # CORRIGER first leaves a contact pressing harder than 2 N by 0.4 mm
 
