@@ -18,9 +18,10 @@ from .robot import RobotDescription
 
 @lru_cache(maxsize=8)
 def _model(urdf: str):
-    import pinocchio as pin
+    """The URDF's Pinocchio model (built once, by :mod:`.arm`, which the runtime's arm shares) and data."""
+    from .arm import _pin_model
 
-    model = pin.buildModelFromUrdf(urdf)
+    model = _pin_model(urdf)
     return model, model.createData()
 
 
