@@ -1,8 +1,8 @@
 """The fuzz campaign of tests/fuzzing.py: generated and mutated programs and worlds through the whole
 compiler, each under a time limit — no internal error, no diagnostic without a span, no input over 5 s.
 A small sample runs in the default suite; ``-m slow`` runs the long campaign (``LMOBJ_FUZZ_COUNT``
-inputs, default 1,000 — about 8 minutes of one core, what CI's slow step can afford; 100,000 take
-about 14 hours; ``LMOBJ_FUZZ_SEED``) and prints its count and classes."""
+inputs, default 100,000, in 20 seeded chunks from ``LMOBJ_FUZZ_SEED``, default 1: about 20 minutes of
+one core, 10 on CI's two) and prints each chunk's count and classes."""
 
 from __future__ import annotations
 
@@ -34,9 +34,15 @@ def test_a_sample_of_the_campaign():
     assert not found.classes, _report(found)
 
 
+#: the long campaign: CHUNKS seeded chunks (xdist spreads them over the cores), LMOBJ_FUZZ_COUNT inputs in all
+CHUNKS = 20
+
+
 @pytest.mark.slow
-def test_the_long_campaign():
-    count = int(os.environ.get("LMOBJ_FUZZ_COUNT", "1000"))
-    found = fuzzing.campaign(count, seed=int(os.environ.get("LMOBJ_FUZZ_SEED", "1")))
-    print(f"\n{found.count} inputs, slowest {found.slowest:.2f} s\n" + _report(found))
+@pytest.mark.parametrize("chunk", range(CHUNKS))
+def test_the_long_campaign(chunk):
+    count = int(os.environ.get("LMOBJ_FUZZ_COUNT", "100000")) // CHUNKS
+    seed = int(os.environ.get("LMOBJ_FUZZ_SEED", "1")) + chunk
+    found = fuzzing.campaign(count, seed=seed)
+    print(f"\nseed {seed}: {found.count} inputs, slowest {found.slowest:.2f} s\n" + _report(found))
     assert not found.classes, _report(found)
