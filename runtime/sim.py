@@ -269,8 +269,9 @@ class SimWorld:
 
     def settle(self, names, *, first: int = 50, at_most: int = 500, chunk: int = 25) -> None:
         """``first`` steps, then more (``chunk`` at a time, ``at_most`` in all) until the solids ``names``
-        are at rest: below 0.01 mm/s and 1e-4 rad/s. A part put down onto its support from above falls,
-        then rises out of the contact's penetration for about half a second."""
+        are at rest: below 0.1 mm/s and 1e-3 rad/s (a part resting on a support creeps at 0.01 mm/s in
+        PyBullet). A part put down onto its support from above falls, then rises out of the contact's
+        penetration for about a third of a second."""
         self.step(first)
         done = first
         while done < at_most and not all(self._at_rest(name) for name in names):
@@ -279,7 +280,7 @@ class SimWorld:
 
     def _at_rest(self, name: str) -> bool:
         linear, angular = self.p.getBaseVelocity(self.bodies[name].uid, physicsClientId=self.client)
-        return math.hypot(*linear) < 1e-5 and math.hypot(*angular) < 1e-4  # m/s, rad/s
+        return math.hypot(*linear) < 1e-4 and math.hypot(*angular) < 1e-3  # m/s, rad/s
 
     # -- solids --------------------------------------------------------------------------------------
     def solid_pose(self, name: str) -> Pose:
