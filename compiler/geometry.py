@@ -8,6 +8,7 @@ Compose with :func:`concat`: ``concat(A2B, B2C) -> A2C``. Lengths are millimetre
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,25 @@ def pose_to_json(p: Pose | None, decimals: tuple[int, int] | None = None) -> dic
     if decimals is not None:
         t, q = [round(v, decimals[0]) for v in t], [round(v, decimals[1]) for v in q]
     return {"position": t, "quaternion": q}
+
+
+def pose_from_json(p: object) -> Pose | None:
+    """The pose of :func:`pose_to_json`'s object (None for null); ``ValueError`` saying what is wrong when
+    it is not three finite numbers and a non-zero quaternion of four."""
+    if p is None:
+        return None
+
+    def numbers(key: str, n: int) -> list[float]:
+        v = p.get(key) if isinstance(p, dict) else None
+        if not (isinstance(v, list) and len(v) == n
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+            raise ValueError(f"the {key} {v!r} is not a list of {n} finite numbers")
+        return [float(x) for x in v]
+
+    t, q = numbers("position", 3), numbers("quaternion", 4)
+    if math.hypot(*q) < 1e-9:
+        raise ValueError("a zero quaternion")
+    return Pose.from_quaternion(q, t)
 
 
 def normalize(v: ArrayLike, *, eps: float = 1e-12) -> np.ndarray:

@@ -40,6 +40,7 @@ from lmobj.compiler.ir import SPEED_FINE  # a Cartesian move this slow or slower
 from .arm import Arm, Unreachable
 from .motion import ACCELERATION, joint_path, pose_steps, slerp_poses, time_path
 from .sim import TIME_STEP, SimWorld
+from .summary import pose_error
 
 SETTLE = 5  # physics steps after each servo step: one control step of 10 ms
 FINE_STEP_MM = 0.2  # guarded moves (0.2 mm per 10 ms: 20 mm/s)
@@ -371,10 +372,7 @@ class Controller:
         program, as an unexpected contact."""
         pos_mm, ang_deg = self.world.uncertainty
         for name, pose in before.items():
-            now = self.sim.solid_pose(name)
-            dist = float(np.linalg.norm(now.t - pose.t))
-            cos = max(-1.0, min(1.0, (float(np.trace(now.R.T @ pose.R)) - 1.0) / 2.0))
-            ang = math.degrees(math.acos(cos))
+            dist, ang = pose_error(self.sim.solid_pose(name), pose)
             if dist > max(pos_mm, ARRIVAL_MM) or ang > max(ang_deg, ARRIVAL_DEG):
                 raise self.failure(f"an unexpected contact: the transfer moved `{name}` by {dist:.1f} mm and "
                                    f"{ang:.1f}° (it is in the way)")
@@ -400,10 +398,7 @@ class Controller:
     def _arrived(self) -> None:
         """A move ends at its target, within the world's INCERTITUDE (else something blocked it)."""
         pos_mm, ang_deg = self.world.uncertainty
-        tool = self.measured_tool()
-        dist = float(np.linalg.norm(tool.t - self.tool_cmd.t))
-        cos = max(-1.0, min(1.0, (float(np.trace(tool.R.T @ self.tool_cmd.R)) - 1.0) / 2.0))
-        ang = math.degrees(math.acos(cos))
+        dist, ang = pose_error(self.measured_tool(), self.tool_cmd)
         if dist > max(pos_mm, ARRIVAL_MM) or ang > max(ang_deg, ARRIVAL_DEG):
             raise self.failure(f"the move ended {dist:.2f} mm and {ang:.2f}° from its target (blocked?)")
 

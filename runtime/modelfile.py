@@ -5,10 +5,9 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-from lmobj.compiler.geometry import Pose, pose_to_json
+from lmobj.compiler.geometry import pose_from_json, pose_to_json
 
 FORMAT = "lmobj-model/1"
 
@@ -54,19 +53,8 @@ def load(path: Path, model):
         k = keys.get(name)
         if k is None or k in out.attached:
             continue
-        out.poses[k] = None if p is None else _read_pose(path, name, p)
+        try:
+            out.poses[k] = pose_from_json(p)
+        except ValueError as e:
+            raise ValueError(f"{path}: the pose of `{name}`: {e}") from None
     return out
-
-
-def _read_pose(path: Path, name: str, p) -> Pose:
-    def numbers(key: str, n: int) -> list[float]:
-        v = p.get(key) if isinstance(p, dict) else None
-        if not (isinstance(v, list) and len(v) == n
-                and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
-            raise ValueError(f"{path}: the {key} of `{name}` is not {n} finite numbers")
-        return [float(x) for x in v]
-
-    t, q = numbers("position", 3), numbers("quaternion", 4)
-    if math.hypot(*q) < 1e-9:
-        raise ValueError(f"{path}: the quaternion of `{name}` is zero")
-    return Pose.from_quaternion(q, t)

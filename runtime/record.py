@@ -168,7 +168,6 @@ class Recorder:
             sys.stderr.write("lmobj run: warning: no display for a live viewer (DISPLAY is not set); the run "
                              "goes on — record it with --rerun FILE and open it with `rerun FILE`\n")
             return None
-        why = ""
         for _ in range(attempts):
             url, why = self._start_viewer(timeout_s)
             if url is not None or why != "address in use":

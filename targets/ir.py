@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from lmobj.compiler import ir
-from lmobj.compiler.geometry import Pose, pose_to_json
+from lmobj.compiler.geometry import Pose, pose_from_json, pose_to_json
 from lmobj.compiler.source import SourceFile, Span
 
 FORMAT = "lmobj-ir/1"
@@ -265,12 +265,10 @@ class _Reader:
         return np.array([self.num(x) for x in v])
 
     def pose(self, p) -> Pose | None:
-        if p is None:
-            return None
-        q = self.vec(p["quaternion"], 4)
-        if float(np.linalg.norm(q)) < 1e-9:
-            raise FormatError("a zero quaternion")
-        return Pose.from_quaternion(q / np.linalg.norm(q), self.vec(p["position"]))
+        try:
+            return pose_from_json(p)
+        except ValueError as e:
+            raise FormatError(str(e)) from None
 
     def given_pose(self, p, what: str) -> Pose:
         """A pose that may not be null (``what`` it is, for the message)."""
