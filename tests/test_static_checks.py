@@ -135,6 +135,27 @@ def test_the_runtime_uses_the_shared_kinematics_and_paths():
 
 @pytest.mark.parametrize("program", [EXAMPLES / "cube" / "cube.lmo", ROOT / "tests" / "runtime" / "kuka.lmo"],
                          ids=["lmobj-arm6", "kuka-iiwa"])
+def test_the_compiler_has_one_forward_kinematics(program):
+    """The lowering's tool poses (degrees, mm, as programs write joints) are the runtime's ``Arm.fk`` of the
+    same joints, to the bit: there is one forward kinematics, not a second copy over the same model."""
+    import ast as pyast
+
+    from lmobj.compiler import kinematics
+    from lmobj.compiler.arm import Arm
+    from lmobj.compiler.pipeline import check_program
+
+    robot = check_program(program).world.robot
+    arm = Arm(robot)
+    for q_deg in np.random.default_rng(8).uniform(-120, 120, (10, arm.dof)):
+        mine, theirs = kinematics.tool_pose(robot, tuple(q_deg)), arm.fk(arm.from_program(tuple(q_deg)))
+        assert np.array_equal(mine.R, theirs.R) and np.array_equal(mine.t, theirs.t)
+    tree = pyast.parse(Path(kinematics.__file__).read_text())
+    imported = {a.name for n in pyast.walk(tree) if isinstance(n, (pyast.Import, pyast.ImportFrom)) for a in n.names}
+    assert "pinocchio" not in imported
+
+
+@pytest.mark.parametrize("program", [EXAMPLES / "cube" / "cube.lmo", ROOT / "tests" / "runtime" / "kuka.lmo"],
+                         ids=["lmobj-arm6", "kuka-iiwa"])
 def test_batched_forward_kinematics_is_pinocchios(program):
     """The sweeps' numpy forward kinematics (composed from Pinocchio's joint placements and axes) gives
     Pinocchio's poses, on the built-in arm and the KUKA iiwa, for joints within and beyond their limits."""
