@@ -31,6 +31,7 @@ from . import codes
 from .geometry import Pose, concat
 from .diagnostics import Diagnostic, LanguageError, Severity
 from .robot import RobotError
+from .tolerances import IK_DAMPING, IK_MM, IK_RAD, SMALL_ROTATION_RAD, ZERO
 
 CART_STEP_MM = 5.0
 CART_STEP_DEG = 3.0
@@ -166,7 +167,7 @@ class Arm:
                     raise ValueError(joint.shortname())
                 v, w = S[:3, 0], S[3:, 0]
                 revolute = float(np.linalg.norm(w)) > 0.5
-                if revolute == (float(np.linalg.norm(v)) > 1e-12):  # a helical joint, or no axis
+                if revolute == (float(np.linalg.norm(v)) > ZERO):  # a helical joint, or no axis
                     raise ValueError(joint.shortname())
                 axis = w if revolute else v
                 placement = model.jointPlacements[j]
@@ -179,7 +180,7 @@ class Arm:
         self._tool_placement = Pose(np.array(frame.placement.rotation), np.array(frame.placement.translation))
         return self._chain_cache
 
-    def ik(self, target: Pose, q0: np.ndarray, *, tol_mm: float = 1e-3, tol_rad: float = 1e-5,
+    def ik(self, target: Pose, q0: np.ndarray, *, tol_mm: float = IK_MM, tol_rad: float = IK_RAD,
            iterations: int = 200) -> np.ndarray:
         """A joint vector putting the tool frame at ``target`` (tool2world, mm), near ``q0``."""
         pin = self.pin
@@ -188,7 +189,7 @@ class Arm:
         link2base = concat(link2world, self.base2world.inverse())
         goal = pin.SE3(link2base.R, link2base.t / 1000.0)
         q = np.clip(np.asarray(q0, float), self.lower, self.upper)
-        damping = 1e-6
+        damping = IK_DAMPING
         for _ in range(iterations):
             current = self._link2base(q)
             err = pin.log6(current.actInv(goal)).vector  # in the link frame
@@ -231,7 +232,7 @@ def slerp_poses(a: Pose, b: Pose, n: int) -> Iterator[Pose]:
     theta = math.acos(dot)
     for i in range(1, n + 1):
         s = i / n
-        if theta < 1e-9:
+        if theta < SMALL_ROTATION_RAD:
             q = qa
         else:
             q = (math.sin((1 - s) * theta) * qa + math.sin(s * theta) * qb) / math.sin(theta)

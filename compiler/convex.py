@@ -22,6 +22,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .tolerances import SAME_DIRECTION, ZERO
+
 CYLINDER_SIDES = 32
 
 
@@ -39,13 +41,13 @@ def _distinct(vectors) -> np.ndarray:
     out: list[np.ndarray] = []
     for v in np.asarray(vectors, float).reshape(-1, 3):
         n = float(np.linalg.norm(v))
-        if n < 1e-12:
+        if n < ZERO:
             continue
         u = v / n
         k = int(np.argmax(np.abs(u)))
         if u[k] < 0:
             u = -u
-        if not any(float(np.dot(u, w)) > 1.0 - 1e-9 for w in out):
+        if not any(float(np.dot(u, w)) > 1.0 - SAME_DIRECTION for w in out):
             out.append(u)
     return np.array(out).reshape(-1, 3)
 
@@ -151,7 +153,7 @@ def depths(a: Convex, R: np.ndarray, t: np.ndarray, b: Placed, margin: float = 0
     ea = a.edges @ Rn.transpose(0, 2, 1)
     cross = np.cross(ea[:, :, None, :], b.edges[None, None, :, :]).reshape(m, -1, 3)
     norm = np.linalg.norm(cross, axis=2)
-    valid = norm > 1e-9
+    valid = norm > SAME_DIRECTION
     cross = cross / np.where(valid, norm, 1.0)[:, :, None]
     axes = np.concatenate([na, np.broadcast_to(b.normals, (m,) + b.normals.shape), cross], axis=1)  # (m, K, 3)
     ok = np.concatenate([np.ones((m, na.shape[1] + len(b.normals)), bool), valid], axis=1)

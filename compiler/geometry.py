@@ -14,6 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .limits import MIN_DIRECTION
+from .tolerances import ZERO
+
 
 @dataclass(frozen=True, eq=False)
 class Pose:
@@ -106,12 +109,12 @@ def pose_from_json(p: object) -> Pose | None:
         return [float(x) for x in v]
 
     t, q = numbers("position", 3), numbers("quaternion", 4)
-    if math.hypot(*q) < 1e-9:
+    if math.hypot(*q) <= MIN_DIRECTION:
         raise ValueError("a zero quaternion")
     return Pose.from_quaternion(q, t)
 
 
-def normalize(v: ArrayLike, *, eps: float = 1e-12) -> np.ndarray:
+def normalize(v: ArrayLike, *, eps: float = ZERO) -> np.ndarray:
     """``v / |v|`` (any shape, as floats); raises ``ValueError`` when ``|v| <= eps``."""
     v = np.asarray(v, dtype=float)
     n = float(np.linalg.norm(v))
@@ -158,7 +161,7 @@ def matrix_to_quaternion(R: ArrayLike) -> np.ndarray:
     # q and −q are the same rotation: the first component that is not (numerically) zero is positive, so
     # that a half turn (w = ±1e-17) does not flip sign with rounding noise
     for c in q:
-        if abs(c) > 1e-12:
+        if abs(c) > ZERO:
             return -q if c < 0 else q
     return q  # pragma: no cover - a unit quaternion has a non-zero component
 
@@ -191,7 +194,7 @@ def perpendicular(v: ArrayLike) -> np.ndarray:
     return normalize(np.cross(v, np.eye(3)[k]))
 
 
-def rotation_between(a: np.ndarray, b: np.ndarray, *, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray, float]:
+def rotation_between(a: np.ndarray, b: np.ndarray, *, eps: float = ZERO) -> tuple[np.ndarray, np.ndarray, float]:
     """The smallest rotation turning unit ``a`` (3,) onto unit ``b`` (3,): (R (3, 3), unit axis (3,),
     angle in rad).
 
@@ -226,7 +229,7 @@ def project_on_line(p: np.ndarray, line_point: np.ndarray, line_dir: np.ndarray)
 
 
 def common_perpendicular_feet(p1: np.ndarray, v1: np.ndarray, p2: np.ndarray, v2: np.ndarray, *,
-                              eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray] | None:
+                              eps: float = ZERO) -> tuple[np.ndarray, np.ndarray] | None:
     """Feet (K1 on line 1, K2 on line 2), each (3,), of the common perpendicular of two non-parallel lines
     (point, unit direction); ``None`` for parallel lines. For intersecting lines K1 = K2 is the
     intersection."""
@@ -242,7 +245,7 @@ def common_perpendicular_feet(p1: np.ndarray, v1: np.ndarray, p2: np.ndarray, v2
 
 
 def line_plane_intersection(p: np.ndarray, v: np.ndarray, q: np.ndarray, n: np.ndarray, *,
-                            eps: float = 1e-12) -> np.ndarray | None:
+                            eps: float = ZERO) -> np.ndarray | None:
     """Where line (p, v) meets plane (q, n), all (3,): the point (3,); ``None`` when they are parallel."""
     s = float(np.dot(v, n))
     if abs(s) <= eps:
@@ -251,7 +254,7 @@ def line_plane_intersection(p: np.ndarray, v: np.ndarray, q: np.ndarray, n: np.n
 
 
 def plane_plane_line(p1: np.ndarray, n1: np.ndarray, p2: np.ndarray, n2: np.ndarray, *,
-                     eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray] | None:
+                     eps: float = ZERO) -> tuple[np.ndarray, np.ndarray] | None:
     """The intersection line (point (3,), unit direction (3,)) of two planes (point, unit normal);
     ``None`` when parallel. The point is the one nearest to ``p1``."""
     d = np.cross(n1, n2)

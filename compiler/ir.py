@@ -16,7 +16,9 @@ from typing import Iterator, Union
 import numpy as np
 
 from .geometry import Pose
+from .limits import MIN_SPEED
 from .source import SourceFile, Span
+from .tolerances import UNIT_IR
 
 SENSORS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 AXES = "xyz"
@@ -441,7 +443,7 @@ def verify(program: Program) -> None:
                 raise IRError(f"{where}: a MoveFrame has a relative transform or a target, not both")
             if n.anchor is not None and (n.target is None or n.anchor_pose is None or n.anchor not in names):
                 raise IRError(f"{where}: an anchored MoveFrame needs a target, the anchor's pose and a known solid")
-            if not 0.001 <= n.speed <= 1.0:
+            if not MIN_SPEED <= n.speed <= 1.0:
                 raise IRError(f"{where}: speed {n.speed} outside [0.001, 1]")
             if n.mode not in ("LIBRE", "CARTESIEN"):
                 raise IRError(f"{where}: mode {n.mode}")
@@ -450,7 +452,7 @@ def verify(program: Program) -> None:
                 raise IRError(f"{where}: contact kind {n.kind}")
             if not 0 <= n.sensor <= 5 or n.threshold == 0 or n.dis_max <= 0:
                 raise IRError(f"{where}: contact parameters {n.sensor} {n.threshold} {n.dis_max}")
-            if abs(float(np.linalg.norm(n.direction)) - 1.0) > 1e-9:
+            if abs(float(np.linalg.norm(n.direction)) - 1.0) > UNIT_IR:
                 raise IRError(f"{where}: direction not unit")
             if n.kind == "line-plane" and n.irot not in range(1, 7):
                 raise IRError(f"{where}: irot {n.irot}")

@@ -29,6 +29,9 @@ MIN_DIRECTION = 1e-12
 #: mm: the smallest dimension of a box, radius or height of a cylinder (a micrometre's thousandth)
 MIN_LENGTH = 1e-6
 
+#: the slowest speed a motion takes, as a fraction of the fastest (VITESSE 0.001)
+MIN_SPEED = 0.001
+
 #: bytes: the largest program, world, URDF or model file read (16 MiB)
 MAX_INPUT_BYTES = 16 * 1024 * 1024
 

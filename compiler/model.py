@@ -14,18 +14,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .geometry import Pose, concat
-
-POSE_TOL = 1e-9
+from .tolerances import SAME_POSE, ZERO
 
 
 def same_pose(a: Pose | None, b: Pose | None) -> bool:
     if a is None or b is None:
         return a is b
-    return bool(np.allclose(a.t, b.t, atol=POSE_TOL, rtol=0) and np.allclose(a.R, b.R, atol=POSE_TOL, rtol=0))
+    return bool(np.allclose(a.t, b.t, atol=SAME_POSE, rtol=0) and np.allclose(a.R, b.R, atol=SAME_POSE, rtol=0))
 
 
 def pose_fingerprint(p: Pose | None) -> tuple | None:
-    """A hashable image of a pose, equal for poses equal to well within POSE_TOL (rounded: the same
+    """A hashable image of a pose, equal for poses equal to well within SAME_POSE (rounded: the same
     pose reached along two paths differs in its last bits)."""
     if p is None:
         return None
@@ -112,7 +111,7 @@ class Model:
         tool = concat(self.tool, motion_world)
         # a rotation solved from a drifted one doubles its drift: past rounding, take the nearest rotation
         # (only then: re-orthonormalising an exact rotation would make exactly parallel faces not quite)
-        drifted = float(np.max(np.abs(tool.R.T @ tool.R - np.eye(3)))) > 1e-12
+        drifted = float(np.max(np.abs(tool.R.T @ tool.R - np.eye(3)))) > ZERO
         self.tool = tool.orthonormalized() if drifted else tool
 
     def place_tool(self, tool2world: Pose | None) -> None:

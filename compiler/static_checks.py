@@ -47,9 +47,9 @@ import numpy as np
 from . import ast, codes, ir
 from .diagnostics import Diagnostics
 from .geometry import Pose, concat
+from .tolerances import JOINT_SLACK, SAME_MM, SAME_POSE, SAME_WAYPOINT, SMALL_ROTATION_RAD, TOUCH_MM, ZERO
 from .world import Kind, World
 
-TOUCH_MM = 0.2  # mm: a penetration this shallow is a contact, not a collision
 SWEEP_STEP_MM = 1.0  # mm: the largest travel of the moving geometry between two samples of a sweep
 MAX_SAMPLES = 5000  # samples of one move at most
 DIRECTION_MIN_DEG = 10.0  # a contact sought closer than this to its plane: W951
@@ -80,13 +80,13 @@ class _State:
     def join(self, other: _State) -> _State:
         same_tool = _same(self.tool, other.tool)
         q = self.q if same_tool and self.q is not None and other.q is not None and \
-            np.allclose(self.q, other.q, atol=1e-9) else None
+            np.allclose(self.q, other.q, atol=JOINT_SLACK) else None
         return _State(self.tool if same_tool else None, q, self.hint,
                       {k: (v if _same(v, other.poses.get(k)) else None) for k, v in self.poses.items()})
 
 
 def _same(a: Pose | None, b: Pose | None) -> bool:
-    return a is not None and b is not None and np.allclose(a.R, b.R, atol=1e-9) and np.allclose(a.t, b.t, atol=1e-9)
+    return a is not None and b is not None and np.allclose(a.R, b.R, atol=SAME_POSE) and np.allclose(a.t, b.t, atol=SAME_POSE)
 
 
 def _where(p, digits: int = 1) -> str:
@@ -343,7 +343,7 @@ class _Checker:
         distance), about ``SWEEP_STEP_MM`` of the moving geometry's travel apart."""
         pts = [np.asarray(waypoints[0], float)]
         for w in waypoints[1:]:
-            if float(np.max(np.abs(w - pts[-1]))) > 1e-7:
+            if float(np.max(np.abs(w - pts[-1]))) > SAME_WAYPOINT:
                 pts.append(np.asarray(w, float))
         if len(pts) == 1:
             return self.arm.fk_batch(pts)
@@ -415,7 +415,7 @@ class _Checker:
     def contact(self, n: ir.Contact, st: _State, index: int) -> None:
         if n.rotation is not None:
             bound = max(DISMAX_FACTOR * math.radians(self.inc_deg), math.radians(DISMAX_MIN_DEG))
-            if n.dis_max > bound + 1e-12:
+            if n.dis_max > bound + SMALL_ROTATION_RAD:
                 self.diags.warning(
                     codes.LARGE_DIS_MAX,
                     f"dis-max {math.degrees(n.dis_max):.1f}° is implausibly large for the world's "
@@ -425,7 +425,7 @@ class _Checker:
                     help="turn the mover near the contact first, so that the search covers the uncertainty only")
         else:
             bound = max(DISMAX_FACTOR * self.inc_mm, DISMAX_MIN_MM)
-            if n.dis_max > bound + 1e-9:
+            if n.dis_max > bound + SAME_MM:
                 self.diags.warning(
                     codes.LARGE_DIS_MAX,
                     f"dis-max {n.dis_max:.1f} mm is implausibly large for the world's INCERTITUDE of "
@@ -519,7 +519,7 @@ class _Checker:
             off = polygon_distance(p, pf.apply(face.polygon), normal)
         else:
             off = max(0.0, float(np.linalg.norm(p - pf.apply(face.point))) - face.disk_radius)
-        if off > self.inc_mm + 1e-9:
+        if off > self.inc_mm + SAME_MM:
             self.diags.error(
                 codes.CONTACT_OFF_FACE,
                 f"the contact {rel.span.text} is made {off:.1f} mm off the face `{face.name}`", n.span,
@@ -553,20 +553,20 @@ def polygon_centroid(poly) -> np.ndarray:
     for i in range(1, len(poly) - 1):
         normal += np.cross(poly[i] - ref, poly[i + 1] - ref)
     nn = float(np.linalg.norm(normal))
-    if nn < 1e-12:
+    if nn < ZERO:
         return poly.mean(axis=0)
     normal /= nn
     for i in range(1, len(poly) - 1):
         a = float(np.dot(np.cross(poly[i] - ref, poly[i + 1] - ref), normal)) / 2.0
         area += a
         acc += a * (ref + poly[i] + poly[i + 1]) / 3.0
-    return acc / area if abs(area) > 1e-12 else poly.mean(axis=0)
+    return acc / area if abs(area) > ZERO else poly.mean(axis=0)
 
 
 def polygon_distance(p, poly, normal) -> float:
     """How far the point ``p`` (on the polygon's plane) is from the polygon: 0 inside."""
     poly = np.asarray(poly, float)
-    u = poly[1] - poly[0] if np.linalg.norm(poly[1] - poly[0]) > 1e-12 else np.cross(normal, [1.0, 0.0, 0.0])
+    u = poly[1] - poly[0] if np.linalg.norm(poly[1] - poly[0]) > ZERO else np.cross(normal, [1.0, 0.0, 0.0])
     u = u / np.linalg.norm(u)
     v = np.cross(normal, u)
     xy = np.stack([(poly - poly[0]) @ u, (poly - poly[0]) @ v], axis=1)
@@ -579,7 +579,7 @@ def polygon_distance(p, poly, normal) -> float:
             inside = not inside
         d = np.array([x2 - x1, y2 - y1])
         L = float(np.dot(d, d))
-        s = 0.0 if L < 1e-18 else min(1.0, max(0.0, ((x - x1) * d[0] + (y - y1) * d[1]) / L))
+        s = 0.0 if L < SAME_MM ** 2 else min(1.0, max(0.0, ((x - x1) * d[0] + (y - y1) * d[1]) / L))
         best = min(best, math.hypot(x - x1 - s * d[0], y - y1 - s * d[1]))
     return 0.0 if inside else best
 
@@ -608,7 +608,7 @@ def _line_samples(poses: list[Pose], radius: float) -> tuple[np.ndarray, np.ndar
         if float(np.dot(qa, qb)) < 0:
             qb = -qb
         theta = math.acos(min(1.0, float(np.dot(qa, qb))))
-        if theta < 1e-9:
+        if theta < SMALL_ROTATION_RAD:
             q = np.repeat(qa[None], k, axis=0)
         else:
             q = (np.sin((1 - s) * theta)[:, None] * qa + np.sin(s * theta)[:, None] * qb) / math.sin(theta)

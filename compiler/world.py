@@ -35,8 +35,8 @@ from .names import did_you_mean, name_key
 from .limits import MAX_MAGNITUDE, MIN_DIRECTION, MIN_LENGTH, in_range, range_message
 from .robot import DEFAULT_URDF, RobotDescription, RobotError, describe_robot, resolve_urdf
 from .source import SourceFile, Span
+from .tolerances import DEGENERATE_AREA, FLAT, JOIN_MM, JOINT_SLACK, SAME_MM, UNIT_WRITTEN
 
-TOL_MM = 1e-6
 # Phases of the work that waits for every name: edges need their vertices, faces their edges,
 # aliases the finished geometry of what they name.
 _EDGE_ENDS, _FACES_FROM_EDGES, _ALIASES = 0, 1, 2
@@ -326,7 +326,7 @@ class _WorldBuilder:
         n = float(np.linalg.norm(v))
         if n <= MIN_DIRECTION:
             raise self._error(codes.INVALID_GEOMETRY, f"{what} is the zero vector", e.span)
-        if abs(n - 1.0) > 1e-6 and what in ("the normal", "the quaternion"):
+        if abs(n - 1.0) > UNIT_WRITTEN and what in ("the normal", "the quaternion"):
             self.diags.warning(codes.VECTOR_NORMALISED, f"{what} has length {n:g}; it is normalised", e.span)
         return v / n
 
@@ -382,7 +382,7 @@ class _WorldBuilder:
         n = float(np.linalg.norm(v))
         if n <= MIN_DIRECTION:
             raise self._error(codes.INVALID_GEOMETRY, "the quaternion is zero", span)
-        if abs(n - 1.0) > 1e-6:
+        if abs(n - 1.0) > UNIT_WRITTEN:
             self.diags.warning(codes.VECTOR_NORMALISED, f"the quaternion has length {n:g}; it is normalised", span)
         return v / n
 
@@ -658,11 +658,11 @@ class _WorldBuilder:
         for j, face in enumerate(faces):
             pts = verts[list(face)]
             n = newell_normal(pts)
-            if np.linalg.norm(n) < 1e-9 * scale * scale:
+            if np.linalg.norm(n) < DEGENERATE_AREA * scale * scale:
                 raise self._error(codes.MALFORMED_POLYHEDRON, f"face {j} is degenerate (zero area)", form.span)
             n = n / np.linalg.norm(n)
             off = np.abs((pts - pts.mean(axis=0)) @ n).max()
-            if off > TOL_MM * scale:
+            if off > FLAT * scale:
                 raise self._error(codes.MALFORMED_POLYHEDRON,
                                   f"face {j} is not planar (a vertex is {off:.3g} mm off its plane)", form.span)
             for a, b in zip(face, face[1:] + face[:1]):
@@ -689,7 +689,7 @@ class _WorldBuilder:
             pts = verts[list(face)]
             n = newell_normal(pts)
             n = n / np.linalg.norm(n)
-            if ((verts - pts[0]) @ n).max() > TOL_MM * scale:
+            if ((verts - pts[0]) @ n).max() > FLAT * scale:
                 self.diags.warning(codes.NOT_CONVEX,
                                    f"POLYEDRE `{form.name.text}` is not convex (at face {j})", form.span,
                                    notes=["collision geometry uses its convex hull; split it into convex pieces"])
@@ -826,13 +826,13 @@ class _WorldBuilder:
                               f"a face polygon needs at least 3 points, found {len(poly)}", span)
         scale = max(1.0, float(np.ptp(poly, axis=0).max()))
         off = np.abs((poly - point) @ normal)
-        if off.max() > TOL_MM * scale:
+        if off.max() > FLAT * scale:
             k = int(off.argmax())
             raise self._error(codes.FACE_OFF_PLANE,
                               f"polygon point {k + 1} is {off[k]:.3g} mm off the face's plane", spans[k],
                               help="the polygon must lie in the plane through the face's point, normal to its normal")
         n = newell_normal(poly)
-        if np.linalg.norm(n) < 1e-9 * scale * scale:
+        if np.linalg.norm(n) < DEGENERATE_AREA * scale * scale:
             raise self._error(codes.INVALID_GEOMETRY, "the face polygon has zero area", span)
         return poly if float(n @ normal) > 0 else poly[::-1].copy()
 
@@ -857,7 +857,7 @@ class _WorldBuilder:
                 ends.append(self.vec(e))
         a, b = ends
         length = float(np.linalg.norm(b - a))
-        if length < 1e-9:
+        if length < SAME_MM:
             raise self._error(codes.INVALID_GEOMETRY, f"edge `{f.name}` has both ends at the same point", d.span)
         object.__setattr__(f, "point", a)
         object.__setattr__(f, "vector", (b - a) / length)
@@ -880,9 +880,9 @@ class _WorldBuilder:
         rest = segs[1:]
         while rest:
             for i, (a, b) in enumerate(rest):
-                if np.linalg.norm(a - loop[-1]) < 1e-6:
+                if np.linalg.norm(a - loop[-1]) < JOIN_MM:
                     loop.append(b)
-                elif np.linalg.norm(b - loop[-1]) < 1e-6:
+                elif np.linalg.norm(b - loop[-1]) < JOIN_MM:
                     loop.append(a)
                 else:
                     continue
@@ -890,7 +890,7 @@ class _WorldBuilder:
                 break
             else:
                 raise self._error(codes.FACE_OFF_PLANE, "the edges of ARETES do not form a closed loop", d.span)
-        if np.linalg.norm(loop[-1] - loop[0]) > 1e-6:
+        if np.linalg.norm(loop[-1] - loop[0]) > JOIN_MM:
             raise self._error(codes.FACE_OFF_PLANE, "the edges of ARETES do not form a closed loop", d.span)
         poly = self._face_polygon(loop[:-1], f.point, f.vector, [d.span])
         object.__setattr__(f, "polygon", poly)
@@ -948,7 +948,7 @@ def check_joint_values(values: tuple[float, ...], spans: tuple[Span | None, ...]
                     notes=[f"the joints are {', '.join(j.name for j in desc.arm_joints)}"])
         return
     for v, s, j in zip(values, spans, desc.arm_joints):
-        if not (j.lower - 1e-9 <= v <= j.upper + 1e-9):
+        if not (j.lower - JOINT_SLACK <= v <= j.upper + JOINT_SLACK):
             unit = "mm" if j.type == "prismatic" else "°"
             diags.error(codes.JOINT_OUT_OF_LIMITS, f"{v:g}{unit} is outside the limits of {j.name} "
                         f"[{j.lower:.6g}{unit}, {j.upper:.6g}{unit}]", s)

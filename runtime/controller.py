@@ -36,6 +36,7 @@ import numpy as np
 from lmobj.compiler.geometry import (Pose, axis_angle_to_matrix, concat, matrix_to_quaternion, pose_to_json,
                                      quaternion_to_matrix)
 from lmobj.compiler.ir import SPEED_FINE  # a Cartesian move this slow or slower is a fine motion
+from lmobj.compiler.tolerances import JOINT_SLACK, ZERO
 
 from .arm import Arm, Unreachable
 from .motion import ACCELERATION, joint_path, pose_steps, slerp_poses, time_path
@@ -383,7 +384,7 @@ class Controller:
         arm = self.arm
         q = np.asarray(q, float)
         for i, (v, lo, hi, kind) in enumerate(zip(q, arm.lower, arm.upper, arm.types), start=1):
-            if not (math.isfinite(v) and lo - 1e-9 <= v <= hi + 1e-9):
+            if not (math.isfinite(v) and lo - JOINT_SLACK <= v <= hi + JOINT_SLACK):
                 scale, unit = (1000.0, " mm") if kind == "prismatic" else (180.0 / math.pi, "°")
                 raise self.failure(f"axis {i} to {v * scale:g}{unit} is outside its limits "
                                    f"[{lo * scale:g}{unit}, {hi * scale:g}{unit}]")
@@ -415,7 +416,7 @@ class Controller:
     # -- the controller's instructions -----------------------------------------------------------------
     def move(self, targets: list[Pose], mode: str, speed: float) -> None:
         """DEPLACER to ``targets`` (VIA poses, then the goal; tool poses in the world)."""
-        if mode == "CARTESIEN" and speed <= SPEED_FINE + 1e-12:
+        if mode == "CARTESIEN" and speed <= SPEED_FINE + ZERO:
             for target in targets:
                 self.fine_path(target, step_mm=FINE_MOVE_MM)
             return

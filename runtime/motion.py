@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from lmobj.compiler.arm import CART_STEP_DEG, CART_STEP_MM, joint_path, pose_steps, slerp_poses
+from lmobj.compiler.tolerances import SAME_WAYPOINT
 
 __all__ = ["ACCELERATION", "CART_STEP_DEG", "CART_STEP_MM", "joint_path", "pose_steps", "slerp_poses", "time_path"]
 
@@ -26,7 +27,7 @@ def time_path(waypoints: list[np.ndarray], v_max: np.ndarray, a_max: np.ndarray,
     under ``|qd| <= v_max`` and ``|qdd| <= a_max``."""
     kept = [waypoints[0]]
     for w in waypoints[1:]:
-        if float(np.max(np.abs(w - kept[-1]))) > 1e-7:
+        if float(np.max(np.abs(w - kept[-1]))) > SAME_WAYPOINT:
             kept.append(w)
     if len(kept) == 1:
         return np.array(kept), np.zeros((1, len(kept[0])))

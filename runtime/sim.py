@@ -26,8 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmobj.compiler.geometry import Pose, concat
+from lmobj.compiler.tolerances import REST_M_S, REST_RAD_S, ZERO
 
-MM = 0.001  # metres per millimetre
+MM = 1 / 1000  # metres per millimetre
 DENSITY = 2700.0  # kg/m³ (aluminium) for movable solids
 FRICTION = 0.3
 CONTACT_STIFFNESS = 5.0e4  # N/m per body
@@ -79,7 +80,7 @@ def _hull_volume(verts: np.ndarray, faces) -> tuple[float, np.ndarray]:
             v = float(np.dot(a, np.cross(b, c))) / 6.0
             vol += v
             acc += v * (a + b + c) / 4.0
-    if abs(vol) < 1e-12:
+    if abs(vol) < ZERO:
         return 0.0, ref
     return abs(vol), ref + acc / vol
 
@@ -159,7 +160,7 @@ class SimWorld:
         # a hull, if there is one, is the base: only a base's collision margin can be removed
         components = sorted(solid.components, key=lambda c: c.shape != "POLYEDRE")
         parts = [(c, *self._shape(c, i == 0)) for i, c in enumerate(components)]
-        masses = [DENSITY * v * 1e-9 for _, _, v, _ in parts]  # each component's mass at its centroid
+        masses = [DENSITY * v / 1e9 for _, _, v, _ in parts]  # each component's mass at its centroid
         c0, shape0, _, com0 = parts[0]
         links = parts[1:]
         uid = p.createMultiBody(
@@ -280,7 +281,7 @@ class SimWorld:
 
     def _at_rest(self, name: str) -> bool:
         linear, angular = self.p.getBaseVelocity(self.bodies[name].uid, physicsClientId=self.client)
-        return math.hypot(*linear) < 1e-4 and math.hypot(*angular) < 1e-3  # m/s, rad/s
+        return math.hypot(*linear) < REST_M_S and math.hypot(*angular) < REST_RAD_S
 
     # -- solids --------------------------------------------------------------------------------------
     def solid_pose(self, name: str) -> Pose:

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from lmobj.compiler.geometry import Pose
+from lmobj.compiler.tolerances import REPORT_DEG, SAME_DIRECTION
 
 
 def as_pose(p) -> Pose | None:
@@ -24,7 +25,7 @@ def rpy_deg(quaternion) -> tuple[float, float, float]:
     Rx(roll), angles about the world's fixed x, y and z axes in that order."""
     R = Pose.from_quaternion(quaternion).R
     pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
-    if abs(R[2, 0]) < 1.0 - 1e-9:
+    if abs(R[2, 0]) < 1.0 - SAME_DIRECTION:
         roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
         yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
     else:  # pitch ±90°: roll and yaw turn about one axis; all of it is yaw
@@ -35,9 +36,9 @@ def rpy_deg(quaternion) -> tuple[float, float, float]:
 
 def _clean(deg: float) -> float:
     """-0.0 and -180 read as 0 and 180."""
-    if abs(deg) < 5e-7:
+    if abs(deg) < REPORT_DEG:
         return 0.0
-    if abs(deg + 180.0) < 5e-7:
+    if abs(deg + 180.0) < REPORT_DEG:
         return 180.0
     return deg
 

@@ -23,6 +23,8 @@ import time
 
 import numpy as np
 
+from lmobj.compiler.tolerances import SAME_MM
+
 MARGIN_MM = 30.0
 FOV_DEG = 60.0  # the vertical field of view both viewers open with, about
 MIN_DISTANCE_MM = 250.0
@@ -100,7 +102,7 @@ def viewpoint(world, features=()) -> tuple[np.ndarray, np.ndarray]:
     distance = max(MIN_DISTANCE_MM, 1.15 * radius / math.tan(math.radians(FOV_DEG / 2.0)))
     away = target - world.robot.base2world.t
     away[2] = 0.0
-    if np.linalg.norm(away) < 1e-6:
+    if np.linalg.norm(away) < SAME_MM:
         away = np.array([1.0, 0.0, 0.0])
     away /= np.linalg.norm(away)
     a = math.radians(ASIDE_DEG)

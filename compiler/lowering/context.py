@@ -25,6 +25,7 @@ from ..geometry import Pose, concat
 from ..kinematics import initial_configuration, tool_pose
 from ..model import Model
 from ..situations import entity_ref, geo
+from ..tolerances import SAME_MM
 from ..solve import Motion, Rel, Solution
 from ..world import Entity
 
@@ -234,7 +235,7 @@ class Lowering:
         tool = self.model.tool
         assert tool is not None  # the callers move from a known pose
         offset = tool.inverse().apply(m.C)
-        if m.angle > ANGLE_EPS and np.linalg.norm(offset) > 1e-9:  # §4.2.1 nv-rep-dep: the tool frame
+        if m.angle > ANGLE_EPS and np.linalg.norm(offset) > SAME_MM:  # §4.2.1 nv-rep-dep: the tool frame
             frame_in_tool = Pose(np.eye(3), offset)                  # translated onto the rotation centre
             frame = "nv-rep-dep"
         else:

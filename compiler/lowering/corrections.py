@@ -7,6 +7,7 @@ import numpy as np
 
 from .. import ast, ir
 from ..geometry import Pose, axis_angle_to_matrix, concat, normalize
+from ..tolerances import ZERO
 from .context import BACK_OFF_ABOVE, BACK_OFF_MM, Lowering
 from .values import axis_parts, check_constant, runtime_or_tool
 
@@ -51,7 +52,7 @@ def _motion(tool: Pose | None, direction: ir.Expr, amplitude: ir.Expr, where: ir
     v, a = ir.constant(direction), ir.constant(amplitude)
     c = ir.constant(where) if where is not None else np.zeros(3)
     known = (tool is not None and isinstance(v, np.ndarray) and a is not None and not isinstance(a, np.ndarray)
-             and isinstance(c, np.ndarray) and float(np.linalg.norm(v)) > 1e-12)
+             and isinstance(c, np.ndarray) and float(np.linalg.norm(v)) > ZERO)
     if not known:
         return None
     assert tool is not None  # known
