@@ -191,19 +191,25 @@ class Namespace:
         self._index: dict[str, list[Entity]] = {}
         for e in self.entities:
             self._index.setdefault(e.path[-1], []).append(e)
+        #: lookups already made: a program names the same features again and again (the entities are
+        #: fixed once the namespace is built; the world's builder makes a new one when it declares more)
+        self._found: dict[tuple[tuple[str, ...], Solid | None], tuple[Entity, ...]] = {}
 
     def lookup(self, parts: tuple[str, ...], within: Solid | None = None) -> list[Entity]:
         """Entities whose local name is ``parts[-1]`` and whose owners include ``parts[:-1]`` in order;
         only those owned by ``within`` when given."""
-        keys = [name_key(p) for p in parts]
-        found = []
-        for e in self._index.get(keys[-1], ()):
-            if within is not None and e.solid is not within:
-                continue
-            owners = iter(e.path[:-1])
-            if all(any(o == k for o in owners) for k in keys[:-1]):
-                found.append(e)
-        return found
+        hit = self._found.get((parts, within))
+        if hit is None:
+            keys = [name_key(p) for p in parts]
+            found = []
+            for e in self._index.get(keys[-1], ()):
+                if within is not None and e.solid is not within:
+                    continue
+                owners = iter(e.path[:-1])
+                if all(any(o == k for o in owners) for k in keys[:-1]):
+                    found.append(e)
+            hit = self._found[(parts, within)] = tuple(found)
+        return list(hit)
 
     def names_of(self, kinds: Iterable[Kind], within: Solid | None = None) -> list[str]:
         """Spellings a user could write for entities of these kinds (for suggestions)."""
@@ -221,7 +227,7 @@ class Namespace:
                 within: Solid | None = None) -> Entity | None:
         """The entity ``name`` denotes among ``kinds``; reports E101/E102/E104/E105 and returns None."""
         parts = name.parts
-        if any(p == "" for p in parts):
+        if "" in parts:
             diags.error(codes.MALFORMED_QUALIFIED_NAME, f"malformed name `{name.text}`", name.span,
                         help="a qualified name is `solid.name` or `solid.component.name`")
             return None

@@ -113,6 +113,22 @@ def test_names_short_qualified_and_ambiguous():
     assert get(w, "c.b.face-zp").solid.name == "c"
     assert get(w, "A.B.FACE-ZP").solid.name == "a"  # case-insensitive
 
+    diags = Diagnostics()  # the second time (a remembered lookup) reports the same ambiguity
+    assert w.resolve(ast.Name("face-zp", span=None), FEATURES, diags, "x") is None
+    assert [d.code for d in diags.items] == ["E102"]
+
+
+def test_remembered_lookups_are_not_shared_lists():
+    """A lookup is remembered per name and owner; what it returns is the caller's own list."""
+    w = world("(SOLIDE a (BOITE b (DIMENSIONS 1 1 1))) (SOLIDE c (BOITE b (DIMENSIONS 1 1 1)))")
+    first = w.lookup(("face-zp",))
+    assert len(first) == 2
+    first.clear()
+    assert len(w.lookup(("face-zp",))) == 2
+    a = get(w, "a")
+    assert [e.qualified for e in w.lookup(("face-zp",), within=a)] == ["a.b.face-zp"]
+    assert len(w.lookup(("FACE-ZP",))) == 2  # the spelling folds, the remembered key does not matter
+
 
 def test_default_robot():
     w = world("")
