@@ -53,6 +53,7 @@ import numpy as np
 
 EPS_RANK = 1e-12  # an eigenvalue of JᵀJ below this fraction of its trace is zero (singular values: 1e-6)
 GRID = 48  # samples of the circle of rotations when the remaining rows are bilinear
+FAR = 1e6  # an exact closed-form candidate whose squared rows exceed this many accepted ones is no solution
 
 
 # == 3-vectors and small matrices, written out ======================================================
@@ -133,6 +134,12 @@ def _turn(q, d):
 def _rot_f(q) -> float:
     """3 − tr R = 4 sin²(θ/2): the rotation measure minimised (increasing with the angle θ)."""
     return 4.0 * (q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+
+
+def _same_rotation(p, q) -> bool:
+    """The same rotation to rounding (unit quaternions, either sign)."""
+    return (max(abs(p[0] - q[0]), abs(p[1] - q[1]), abs(p[2] - q[2]), abs(p[3] - q[3])) <= 1e-14 or
+            max(abs(p[0] + q[0]), abs(p[1] + q[1]), abs(p[2] + q[2]), abs(p[3] + q[3])) <= 1e-14)
 
 
 def angle(q) -> float:
@@ -871,6 +878,7 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     if local.feasible(g2):
         return Found(q0, start_v, c, rows.at(q0, start_v), True, "translation", rows.evals)
     tried = []  # least-squares results, for the report when nothing solves
+    far: list[tuple] = []  # exact closed-form candidates left unrefined
     # 2. closed forms from direction pairs
     cands = _candidates(rows)
     if cands:
@@ -882,6 +890,13 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
                 break  # a root near a sample turns by at most the samples' spacing more than it
             v, g2 = rows.fit(q)
             if not local.feasible(g2):
+                if k < len(exact) and g2 > FAR * accept2:
+                    # every solution's rotation is an exact candidate (two pairs fix R up to their senses;
+                    # one pair and the closed-form roots of the rest): refining one whose rows stay far
+                    # from vanishing can only reach another candidate's solution (refined last, when
+                    # nothing else solves)
+                    far.append((q, v))
+                    continue
                 q, v, B = local.reach(q, v)
                 if B.g2 > accept2:
                     tried.append((B.g2, q, v, B))
@@ -904,7 +919,11 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
         for q in _spread_rotations():
             yield q, None
     unbounded = []  # solutions from which the rotation decreases only as the translation grows
+    seen: list[tuple] = []  # the rotations started from: a start again from one of them goes where it went
     for k, (q, vs) in enumerate(starts()):
+        if any(_same_rotation(q, p) for p in seen):
+            continue
+        seen.append(q)
         q, v, B = local.reach(q, rows.fit(q)[0] if vs is None else vs)
         if B.g2 > accept2:
             tried.append((B.g2, q, v, B))
@@ -916,5 +935,11 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     if unbounded:  # no start leads to a nearest solution: the first solution reached
         q, v, B = unbounded[0]
         return Found(q, v, c, B, True, "local, unbounded", rows.evals)
+    for q, v in far:
+        q, v, B = local.reach(q, v)
+        if B.g2 <= accept2:
+            v = B.least_squares_v(v)[0]
+            return Found(q, v, c, rows.at(q, v), True, "closed form", rows.evals)
+        tried.append((B.g2, q, v, B))
     g2, q, v, B = min(tried, key=lambda t: t[0])
     return Found(q, v, c, B, False, "least squares", rows.evals)
