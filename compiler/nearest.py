@@ -53,7 +53,8 @@ import numpy as np
 
 EPS_RANK = 1e-12  # an eigenvalue of JᵀJ below this fraction of its trace is zero (singular values: 1e-6)
 GRID = 48  # samples of the circle of rotations when the remaining rows are bilinear
-FAR = 1e6  # an exact closed-form candidate whose squared rows exceed this many accepted ones is no solution
+FAR = 1e6  # squared rows this many times the accepted ones are far from every solution
+STALL = 10  # Gauss–Newton steps that reduce rows far from every solution by less than 1 % in all: a local minimum
 
 
 # == 3-vectors and small matrices, written out ======================================================
@@ -567,9 +568,10 @@ class _Blocks:
 class _Local:
     """Gauss–Newton onto the solutions, then the sequential quadratic programme on them."""
 
-    def __init__(self, rows: Rows):
+    def __init__(self, rows: Rows, far2: float = math.inf):
         self.rows = rows
         self.L = rows.L
+        self.far2 = far2  # squared rows this large are far from every solution
 
     def feasible(self, g2) -> bool:
         return g2 <= (self.rows.tol * 10.0) ** 2
@@ -579,10 +581,14 @@ class _Local:
         decrease) from (q, v). Returns (q, v, blocks) where the rows stop decreasing."""
         rows, L = self.rows, self.L
         B = rows.at(q, v)
+        history = []  # the squared rows after each step
         for _ in range(iterations):
             g2 = B.g2
             if g2 <= rows.tol ** 2:
                 break
+            history.append(g2)
+            if g2 > self.far2 and len(history) > STALL and g2 >= 0.99 * history[-1 - STALL]:
+                break  # stalled far from every solution: less than 1 % down in STALL steps
             yd, yv = B.yd, B.yv
             nd = math.sqrt(_dot(yd, yd)) / L
             alpha = 1.0 if nd <= 1.0 else 1.0 / nd
@@ -869,8 +875,8 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     where the local solve starts again when it fails from the pure translation; ``accept2`` the squared
     rows still accepted as a solution. Without a solution: the best least-squares motion found."""
     rows = Rows(rels)
-    local = _Local(rows)
     accept2 = max(accept2 or 0.0, (rows.tol * 10.0) ** 2)
+    local = _Local(rows, FAR * accept2)
     c = rows.c
     q0 = (1.0, 0.0, 0.0, 0.0)
     # 1. a pure translation
@@ -942,4 +948,8 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
             return Found(q, v, c, rows.at(q, v), True, "closed form", rows.evals)
         tried.append((B.g2, q, v, B))
     g2, q, v, B = min(tried, key=lambda t: t[0])
+    local.far2 = math.inf  # the nearest motion, to the end: the report names the conflicting relations
+    q, v, B = local.reach(q, v)
+    if B.g2 <= accept2:  # pragma: no cover - a stalled start that was a solution after all
+        return Found(q, v, c, B, True, "local, another start", rows.evals)
     return Found(q, v, c, B, False, "least squares", rows.evals)

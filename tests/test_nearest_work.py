@@ -70,3 +70,25 @@ def test_pruning_the_work_changes_no_answer(index):
     assert sol.ok
     angle, t = ANSWERS[index]
     assert abs(sol.motion.angle - angle) <= 1e-9 and abs(float(np.linalg.norm(sol.motion.t)) - t) <= 1e-7
+
+
+def test_a_start_that_stalls_far_from_every_solution_is_given_up(monkeypatch):
+    """Situation 646 (three relations, no degree of freedom left): Gauss–Newton from the pure translation
+    stalls at squared rows of 3.8e3 mm² and crawled there for all its 60 iterations (155 evaluations); it
+    stops once ten steps have taken less than 1 % off (42). Shorter patience gives up trajectories that
+    cross a plateau of five steps and then converge (benchmark situations 206 and 285)."""
+    rels = _benchmark_situation(646)
+    spent = []
+    reach = N._Local.reach
+
+    def counting(self, q, v, iterations=60):
+        before = self.rows.evals
+        out = reach(self, q, v, iterations)
+        spent.append((self.rows.evals - before, out[2].g2))
+        return out
+
+    monkeypatch.setattr(N._Local, "reach", counting)
+    sol = solve(rels)
+    assert sol.ok
+    evals, g2 = spent[0]
+    assert g2 > 1e3 and evals <= 50, spent
