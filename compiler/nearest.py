@@ -54,6 +54,7 @@ import numpy as np
 EPS_RANK = 1e-12  # an eigenvalue of JᵀJ below this fraction of its trace is zero (singular values: 1e-6)
 GRID = 48  # samples of the circle of rotations when the remaining rows are bilinear
 FAR = 1e6  # squared rows this many times the accepted ones are far from every solution
+TRAP = 1e-2  # a start this near (rad, and this times L in mm) where an earlier one stalled goes there too
 STALL = 10  # Gauss–Newton steps that reduce rows far from every solution by less than 1 % in all: a local minimum
 
 
@@ -572,6 +573,7 @@ class _Local:
         self.rows = rows
         self.L = rows.L
         self.far2 = far2  # squared rows this large are far from every solution
+        self.traps: list[tuple] = []  # where earlier starts stalled far from every solution: (q, v)
 
     def feasible(self, g2) -> bool:
         return g2 <= (self.rows.tol * 10.0) ** 2
@@ -603,9 +605,22 @@ class _Local:
                 return q, v, B
             step = alpha * math.sqrt(_dot(yd, yd) + _dot(yv, yv))
             q, v, B = qt, vt, Bt
+            if self.traps and Bt.g2 > self.far2 and self._trapped(q, v):
+                break
             if step <= 1e-15 * L or Bt.g2 > 0.999999 * g2 and step <= 1e-9 * L:
                 break
         return q, v, B
+
+    def _trapped(self, q, v) -> bool:
+        """(q, v) is within TRAP (rad, and TRAP L mm) of where an earlier start stalled."""
+        c2 = 1.0 - TRAP * TRAP / 8.0  # cos(TRAP / 2)
+        r2 = (TRAP * self.L) ** 2
+        for p, u in self.traps:
+            d = abs(p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3])
+            w = (v[0] - u[0], v[1] - u[1], v[2] - u[2])
+            if d >= c2 and _dot(w, w) <= r2:
+                return True
+        return False
 
     def descend(self, q, v, B, iterations=40):
         """From a solution, the nearest one: Newton steps on 3 − tr R along the solutions in the directions
@@ -805,13 +820,14 @@ def _family(rows: Rows, d, e):
     A[:, :m1] = rows.av[None]
     U = [rows.Mb @ M.T for M in (M0, M1, M2)]  # rows M m_j
     A[:, m1:] = -(U[0][None] + sn[:, None, None] * U[1][None] + cs[:, None, None] * U[2][None])
-    N = np.einsum("gmi,gmj->gij", A, A)
-    r = np.einsum("gmi,gm->gi", A, b)
-    N += (1e-12 * np.trace(N, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(3)
-    x = np.linalg.solve(N, -r[..., None])[..., 0]
-    res = np.einsum("gmi,gi->gm", A, x) + b
-    res = np.einsum("gm,gm->g", res, res)
-    top = float(res.max())
+    At = A.transpose(0, 2, 1)  # batched products (einsum is slower on arrays this small)
+    N = At @ A
+    r = At @ b[:, :, None]
+    N += (1e-12 * (N[:, 0, 0] + N[:, 1, 1] + N[:, 2, 2]) + 1e-300)[:, None, None] * np.eye(3)
+    x = np.linalg.solve(N, -r)
+    res = (A @ x)[:, :, 0] + b
+    res = (res * res).sum(axis=1).tolist()
+    top = max(res)
     out = []
     for k in range(GRID):
         if res[k] <= res[k - 1] and res[k] <= res[(k + 1) % GRID] and res[k] < 0.25 * top:
@@ -830,8 +846,9 @@ class _Approx:
 
 # == the driver =====================================================================================
 
-def _cube_rotations() -> list:
-    """The 24 rotations that map the cube onto itself: the last starting points."""
+@lru_cache(maxsize=1)
+def _cube_rotations() -> tuple:
+    """The 24 rotations that map the cube onto itself (quaternions): the last starting points but one."""
     out = []
     for perm in ((0, 1, 2), (1, 2, 0), (2, 0, 1), (1, 0, 2), (0, 2, 1), (2, 1, 0)):
         for signs in ((1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1), (-1, 1, 1), (1, -1, 1), (1, 1, -1),
@@ -840,8 +857,8 @@ def _cube_rotations() -> list:
             for i, (j, sgn) in enumerate(zip(perm, signs)):
                 R[i, j] = sgn
             if np.linalg.det(R) > 0:
-                out.append(R)
-    return out
+                out.append(_quat(R))
+    return tuple(out)
 
 
 @lru_cache(maxsize=1)
@@ -875,8 +892,9 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     where the local solve starts again when it fails from the pure translation; ``accept2`` the squared
     rows still accepted as a solution. Without a solution: the best least-squares motion found."""
     rows = Rows(rels)
-    accept2 = max(accept2 or 0.0, (rows.tol * 10.0) ** 2)
-    local = _Local(rows, FAR * accept2)
+    limit = max(accept2 or 0.0, (rows.tol * 10.0) ** 2)  # the squared rows accepted
+    far2 = FAR * limit
+    local = _Local(rows, far2)
     c = rows.c
     q0 = (1.0, 0.0, 0.0, 0.0)
     # 1. a pure translation
@@ -896,7 +914,7 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
                 break  # a root near a sample turns by at most the samples' spacing more than it
             v, g2 = rows.fit(q)
             if not local.feasible(g2):
-                if k < len(exact) and g2 > FAR * accept2:
+                if k < len(exact) and g2 > far2:
                     # every solution's rotation is an exact candidate (two pairs fix R up to their senses;
                     # one pair and the closed-form roots of the rest): refining one whose rows stay far
                     # from vanishing can only reach another candidate's solution (refined last, when
@@ -904,7 +922,7 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
                     far.append((q, v))
                     continue
                 q, v, B = local.reach(q, v)
-                if B.g2 > accept2:
+                if B.g2 > limit:
                     tried.append((B.g2, q, v, B))
                     continue
                 v = B.least_squares_v(v)[0]
@@ -913,15 +931,15 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
             found.sort(key=lambda t: (t[0], t[1]))
             _, _, q, v = found[0]
             B = rows.at(q, v)
-            return Found(q, v, c, B, B.g2 <= accept2, "closed form", rows.evals)
+            return Found(q, v, c, B, B.g2 <= limit, "closed form", rows.evals)
     # 3. the local solve from the pure translation, else from each relation's own solution, else from the
     # rotations of the cube, else from rotations spread over the group
     def starts():
         yield q0, start_v
         for R in (seeds() if callable(seeds) else seeds):
             yield _quat(R), None
-        for R in _cube_rotations():
-            yield _quat(R), None
+        for q in _cube_rotations():
+            yield q, None
         for q in _spread_rotations():
             yield q, None
     unbounded = []  # solutions from which the rotation decreases only as the translation grows
@@ -931,8 +949,10 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
             continue
         seen.append(q)
         q, v, B = local.reach(q, rows.fit(q)[0] if vs is None else vs)
-        if B.g2 > accept2:
+        if B.g2 > limit:
             tried.append((B.g2, q, v, B))
+            if B.g2 > local.far2:
+                local.traps.append((q, v))
             continue
         q1, v1, B1, converged = local.descend(q, v, B)
         if converged:
@@ -943,13 +963,13 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
         return Found(q, v, c, B, True, "local, unbounded", rows.evals)
     for q, v in far:
         q, v, B = local.reach(q, v)
-        if B.g2 <= accept2:
+        if B.g2 <= limit:
             v = B.least_squares_v(v)[0]
             return Found(q, v, c, rows.at(q, v), True, "closed form", rows.evals)
         tried.append((B.g2, q, v, B))
     g2, q, v, B = min(tried, key=lambda t: t[0])
     local.far2 = math.inf  # the nearest motion, to the end: the report names the conflicting relations
     q, v, B = local.reach(q, v)
-    if B.g2 <= accept2:  # pragma: no cover - a stalled start that was a solution after all
+    if B.g2 <= limit:  # pragma: no cover - a stalled start that was a solution after all
         return Found(q, v, c, B, True, "local, another start", rows.evals)
     return Found(q, v, c, B, False, "least squares", rows.evals)

@@ -92,3 +92,23 @@ def test_a_start_that_stalls_far_from_every_solution_is_given_up(monkeypatch):
     assert sol.ok
     evals, g2 = spent[0]
     assert g2 > 1e3 and evals <= 50, spent
+
+
+def test_a_start_that_comes_where_an_earlier_one_stalled_is_given_up(monkeypatch):
+    """Situation 576 (four relations): the pure translation and three relations' own solutions all stall at
+    squared rows of 2.8e3 mm², each walked there to the end (28, 27, 20 and 19 evaluations); the later
+    ones stop on coming within 0.01 rad and 0.01 L of where the first one stalled (17, 8, 8)."""
+    rels = _benchmark_situation(576)
+    spent = []
+    reach = N._Local.reach
+
+    def counting(self, q, v, iterations=60):
+        before = self.rows.evals
+        out = reach(self, q, v, iterations)
+        spent.append((self.rows.evals - before, out[2].g2))
+        return out
+
+    monkeypatch.setattr(N._Local, "reach", counting)
+    assert solve(rels).ok
+    stalled = [e for e, g2 in spent if g2 > 1e3]
+    assert len(stalled) == 4 and sum(stalled[1:]) <= 40, spent
