@@ -775,9 +775,9 @@ def _family(rows: Rows, d, e):
     M1 = K @ R0  # R(φ) = M0 + sin φ M1 + cos φ M2
     M2 = -(K @ M1)
     M0 = R0 - M2
-    P = rows.X @ np.stack([M0.reshape(9), M1.reshape(9), M2.reshape(9)], axis=1)  # (m, 3)
+    P = rows.X @ np.array((M0.reshape(9), M1.reshape(9), M2.reshape(9))).T  # (m, 3)
     P[:, 0] += rows.k
-    tr1, tr2 = float(np.trace(M1)), float(np.trace(M2))
+    tr1, tr2 = float(M1[0, 0] + M1[1, 1] + M1[2, 2]), float(M2[0, 0] + M2[1, 1] + M2[2, 2])
     m1 = rows.m1
     tol = (rows.tol * 10.0) ** 2
 
@@ -813,13 +813,12 @@ def _family(rows: Rows, d, e):
     # smallest rotation is a solution it is the answer; else scan the circle for the roots
     if rows.fit(_quat(smallest))[1] <= tol:
         return [smallest]
-    phis = np.arange(GRID) * (2.0 * math.pi / GRID)
-    sn, cs = np.sin(phis), np.cos(phis)
-    b = P[:, 0][None, :] + sn[:, None] * P[:, 1][None, :] + cs[:, None] * P[:, 2][None, :]  # (G, m)
+    phis, S = _CIRCLE  # S: the rows (1, sin φ, cos φ) of the samples
+    b = S @ P.T  # (G, m)
     A = np.empty((GRID, rows.m, 3))
     A[:, :m1] = rows.av[None]
-    U = [rows.Mb @ M.T for M in (M0, M1, M2)]  # rows M m_j
-    A[:, m1:] = -(U[0][None] + sn[:, None, None] * U[1][None] + cs[:, None, None] * U[2][None])
+    U = (rows.Mb @ np.hstack((M0.T, M1.T, M2.T))).reshape(rows.nb, 3, 3)  # U[j, k] = M_k m_j
+    A[:, m1:] = -(S @ U.transpose(1, 0, 2).reshape(3, rows.nb * 3)).reshape(GRID, rows.nb, 3)
     At = A.transpose(0, 2, 1)  # batched products (einsum is slower on arrays this small)
     N = At @ A
     r = At @ b[:, :, None]
@@ -831,8 +830,16 @@ def _family(rows: Rows, d, e):
     out = []
     for k in range(GRID):
         if res[k] <= res[k - 1] and res[k] <= res[(k + 1) % GRID] and res[k] < 0.25 * top:
-            out.append(_Approx(at(float(phis[k]))))
+            out.append(_Approx(at(phis[k])))
     return out
+
+
+def _circle():
+    phis = np.arange(GRID) * (2.0 * math.pi / GRID)
+    return phis.tolist(), np.stack((np.ones(GRID), np.sin(phis), np.cos(phis)), axis=1)
+
+
+_CIRCLE = _circle()
 
 
 class _Approx:
