@@ -24,8 +24,9 @@ and rad. Ours is *no farther* than SLSQP's when SLSQP's rotation is not smaller 
 and, rotations being equal, when SLSQP's second stage, from its own first stage, finds no smaller
 translation among the rotations no larger than ours (``tests/reference_solvers.py``); that check is not
 timed, and not made for one relation (there ours is the thesis's rule, rotating about the §4.4 centres,
-not the nearest solution). Times are CPU-bound wall times (µs) per solve;
-rows group situations by relation count and by the degrees of freedom ours leaves. Prints Markdown tables.
+not the nearest solution). Times are the process's CPU time per solve (µs, ``time.process_time``: the
+machine is shared, and wall time would count the moments other processes hold the core — a single
+relation's p99 was 9 ms of wall time against 1 ms of CPU time under a load of 4 on 2 cores); rows group situations by relation count and by the degrees of freedom ours leaves. Prints Markdown tables.
 """
 
 from __future__ import annotations
@@ -52,10 +53,13 @@ from lmobj.compiler import solve as S  # noqa: E402
 
 
 
+CLOCK = time.process_time  # CPU time of this process (see the module docstring)
+
+
 def timed(f, *args):
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     out = f(*args)
-    return time.perf_counter() - t0, out
+    return CLOCK() - t0, out
 
 
 def least_squares(rels) -> tuple[float, bool]:
@@ -70,7 +74,7 @@ def slsqp(rels):
 def numpy_lm(rels) -> tuple[float, bool]:
     """A plain Levenberg–Marquardt: (JᵀJ + λ diag(JᵀJ)) dx = −Jᵀg, λ ×4 on failure, ÷3 on success."""
     P = Problem(rels)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     x = np.zeros(6)
     g = P.rows_at(x)
     lam = 1e-3
@@ -90,7 +94,7 @@ def numpy_lm(rels) -> tuple[float, bool]:
             lam *= 4.0
             if lam > 1e12:
                 break
-    dt = time.perf_counter() - t0
+    dt = CLOCK() - t0
     return dt, holds(rels, motion_of(rels, x))
 
 
@@ -105,9 +109,9 @@ def run(count: int, seed: int) -> list[dict]:
         n = int(rng.integers(1, 5))
         kinds = [str(k) for k in rng.choice(KINDS, size=n)]
         rels, _, _ = consistent(rng, kinds)
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         sol = S.solve(rels)
-        dt = time.perf_counter() - t0
+        dt = CLOCK() - t0
         ours_ok = sol.ok and all(r.distance <= HOLDS and r.angle <= HOLDS for r in sol.residuals)
         ls = least_squares(rels)
         sq = slsqp(rels)

@@ -36,7 +36,14 @@ derivatives of every row are closed forms (:meth:`Rows.eval`, :meth:`Rows.hessia
    3 − tr R with the exact Hessian of the Lagrangian in the directions that turn the mover, the smallest
    |v| in those that only translate it, each step projected back onto the solutions, within a trust
    region. Only when it finds no solution: the same from a few deterministic starts (each relation's
-   own solution, then the 24 rotations of the cube, then 96 fixed rotations spread over the group).
+   own solution, then the 24 rotations of the cube, then 96 fixed rotations spread over the group),
+   each rotation once; Gauss–Newton gives a start up when it stalls far from every solution (ten steps
+   taking less than 1 % off rows a thousand times the accepted ones) or comes where an earlier start
+   stalled, and when nothing solves the best of them is finished for the report.
+
+An exact closed-form candidate (two direction pairs, or the closed-form roots of one pair's family)
+whose rows stay that far from vanishing is refined by Gauss–Newton only when nothing else solves: every
+solution's rotation is such a candidate, so refining it could only reach another candidate's solution.
 
 Everything is written for 6 unknowns: the normal equations are split into their 3 × 3 rotation and
 translation blocks, and the small symmetric matrices are factored in closed form, without a general
