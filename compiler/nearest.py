@@ -580,7 +580,7 @@ class _Local:
         self.rows = rows
         self.L = rows.L
         self.far2 = far2  # squared rows this large are far from every solution
-        self.traps: list[tuple] = []  # where earlier starts stalled far from every solution: (q, v)
+        self.traps: list[tuple] = []  # where earlier starts stalled (q, v), and rows still larger there (g2)
 
     def feasible(self, g2) -> bool:
         return g2 <= (self.rows.tol * 10.0) ** 2
@@ -612,17 +612,20 @@ class _Local:
                 return q, v, B
             step = alpha * math.sqrt(_dot(yd, yd) + _dot(yv, yv))
             q, v, B = qt, vt, Bt
-            if self.traps and Bt.g2 > self.far2 and self._trapped(q, v):
+            if self.traps and self._trapped(q, v, Bt.g2):
                 break
             if step <= 1e-15 * L or Bt.g2 > 0.999999 * g2 and step <= 1e-9 * L:
                 break
         return q, v, B
 
-    def _trapped(self, q, v) -> bool:
-        """(q, v) is within TRAP (rad, and TRAP L mm) of where an earlier start stalled."""
+    def _trapped(self, q, v, g2) -> bool:
+        """(q, v), with squared rows g2, is within TRAP (rad, and TRAP L mm) of where an earlier start
+        stalled, and its rows are still larger than that trap's bound."""
         c2 = 1.0 - TRAP * TRAP / 8.0  # cos(TRAP / 2)
         r2 = (TRAP * self.L) ** 2
-        for p, u in self.traps:
+        for p, u, bound in self.traps:
+            if g2 <= bound:
+                continue
             d = abs(p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3])
             w = (v[0] - u[0], v[1] - u[1], v[2] - u[2])
             if d >= c2 and _dot(w, w) <= r2:
@@ -949,16 +952,20 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     # 3. the local solve from the pure translation, else from each relation's own solution, else from the
     # rotations of the cube, else from rotations spread over the group
     def starts():
-        yield q0, start_v
+        yield q0, start_v, False
         for R in (seeds() if callable(seeds) else seeds):
-            yield _quat(R), None
+            yield _quat(R), None, False
         for q in _cube_rotations():
-            yield q, None
+            yield q, None, False
         for q in _spread_rotations():
-            yield q, None
+            yield q, None, True
     unbounded = []  # solutions from which the rotation decreases only as the translation grows
     seen: list[tuple] = []  # the rotations started from: a start again from one of them goes where it went
-    for k, (q, vs) in enumerate(starts()):
+    inexact = None  # the first solution within the accepted rows but not exact, while others look further
+    exact2 = (rows.tol * 10.0) ** 2
+    for k, (q, vs, spread) in enumerate(starts()):
+        if spread and inexact is not None:
+            break  # the relations' own solutions and the cube's rotations found no exact solution
         if any(_same_rotation(q, p) for p in seen):
             continue
         seen.append(q)
@@ -966,12 +973,24 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
         if B.g2 > limit:
             tried.append((B.g2, q, v, B))
             if B.g2 > local.far2:
-                local.traps.append((q, v))
+                local.traps.append((q, v, local.far2))
             continue
+        if B.g2 > exact2 and inexact is not None:
+            continue  # another inexact one: the first is kept
         q1, v1, B1, converged = local.descend(q, v, B)
+        how = "local" if k == 0 else "local, another start"
+        if converged and B1.g2 > exact2 and inexact is None:
+            # a least-squares minimum within the accepted rows: an exact solution may lie elsewhere (a
+            # situation consistent only to its written decimals has none, and keeps this one)
+            inexact = Found(q1, v1, c, B1, True, how, rows.evals)
+            local.traps.append((q, v, exact2))
+            continue
         if converged:
-            return Found(q1, v1, c, B1, True, "local" if k == 0 else "local, another start", rows.evals)
+            return Found(q1, v1, c, B1, True, how, rows.evals)
         unbounded.append((q, v, B))
+    if inexact is not None:
+        inexact.evals = rows.evals
+        return inexact
     if unbounded:  # no start leads to a nearest solution: the first solution reached
         q, v, B = unbounded[0]
         return Found(q, v, c, B, True, "local, unbounded", rows.evals)

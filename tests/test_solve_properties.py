@@ -272,7 +272,8 @@ def test_many_consistent_situations_are_solved():
     (ACCEPT_MM, ACCEPT_RAD), the same bits when solved again, and solved again from its own solution it
     moves by less than a hundredth of that tolerance. All but a rare few meet the test above's bars
     (residuals and that second move under 1e-9): the few are the known defects of issue 12 (a minimum within
-    tolerance accepted before an exact solution elsewhere, test_a_consistent_situation_is_not_settled_...;
+    tolerance kept when no start up to the cube's rotations reaches an exact solution elsewhere, as
+    test_a_consistent_situation_is_not_settled_... once was;
     a second move of 3.7e-7 rad on a nearly singular situation) and the test fails when they pass 0.25 %.
     Their count is printed."""
     from lmobj.compiler.solve import ACCEPT_MM, ACCEPT_RAD
@@ -307,14 +308,12 @@ def test_a_consistent_situation_that_needs_a_large_turn_is_solved():
         174838, ["point-line", "point-line", "plane-point", "point-line"])
 
 
-@pytest.mark.xfail(strict=True, reason="a least-squares minimum within tolerance is accepted before an exact "
-                   "solution elsewhere (issue 12)")
 def test_a_consistent_situation_is_not_settled_within_tolerance_when_an_exact_solution_exists():
-    """Found by `-m slow` under another Hypothesis version: the local solve from a relation's own solution
-    ends 5.7 µm off (within ACCEPT_MM, so accepted) where a cube-rotation start reaches an exact solution.
-    Trying every start before accepting such a minimum fixes it but makes situations that are consistent
-    only to their written decimals 15x slower (7 ms to 143 ms for tests/test_solve.py's SPARE); trying
-    only the relations' own solutions does not fix it."""
+    """Found by `-m slow` under another Hypothesis version: the local solve ended 5.7-9 µm off (within
+    ACCEPT_MM, so accepted) where a cube-rotation start reaches an exact solution. Such a minimum is now
+    kept while the relations' own solutions and the cube's rotations look for an exact one (each start
+    given up as it comes within 0.01 rad of the minimum), not the 96 rotations spread over the group:
+    trying every start made situations consistent only to their written decimals 15x slower."""
     rels, _, _ = consistent(np.random.default_rng(12872), ["plane-line", "plane-line", "point-plane", "plane-line"])
     sol = solve(rels)
     assert sol.ok
