@@ -994,6 +994,7 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     if unbounded:  # no start leads to a nearest solution: the first solution reached
         q, v, B = unbounded[0]
         return Found(q, v, c, B, True, "local, unbounded", rows.evals)
+    local.traps = []  # what is left is finished to the end
     for q, v in far:
         q, v, B = local.reach(q, v)
         if B.g2 <= limit:
