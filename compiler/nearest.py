@@ -39,7 +39,10 @@ derivatives of every row are closed forms (:meth:`Rows.eval`, :meth:`Rows.hessia
    own solution, then the 24 rotations of the cube, then 96 fixed rotations spread over the group),
    each rotation once; Gauss–Newton gives a start up when it stalls far from every solution (ten steps
    taking less than 1 % off rows a thousand times the accepted ones) or comes where an earlier start
-   stalled, and when nothing solves the best of them is finished for the report.
+   stalled, and when nothing solves the best of them is finished for the report. A least-squares
+   minimum whose rows are within the accepted ones but not zero is kept while the relations' own
+   solutions and the cube's rotations look for an exact solution (a situation consistent only to its
+   written decimals has none, and keeps it).
 
 An exact closed-form candidate (two direction pairs, or the closed-form roots of one pair's family)
 whose rows stay that far from vanishing is refined by Gauss–Newton only when nothing else solves: every
