@@ -36,7 +36,17 @@ derivatives of every row are closed forms (:meth:`Rows.eval`, :meth:`Rows.hessia
    3 − tr R with the exact Hessian of the Lagrangian in the directions that turn the mover, the smallest
    |v| in those that only translate it, each step projected back onto the solutions, within a trust
    region. Only when it finds no solution: the same from a few deterministic starts (each relation's
-   own solution, then the 24 rotations of the cube, then 96 fixed rotations spread over the group).
+   own solution, then the 24 rotations of the cube, then 96 fixed rotations spread over the group),
+   each rotation once; Gauss–Newton gives a start up when it stalls far from every solution (ten steps
+   taking less than 1 % off rows a thousand times the accepted ones) or comes where an earlier start
+   stalled, and when nothing solves the best of them is finished for the report. A least-squares
+   minimum whose rows are within the accepted ones but not zero is kept while the relations' own
+   solutions and the cube's rotations look for an exact solution (a situation consistent only to its
+   written decimals has none, and keeps it).
+
+An exact closed-form candidate (two direction pairs, or the closed-form roots of one pair's family)
+whose rows stay that far from vanishing is refined by Gauss–Newton only when nothing else solves: every
+solution's rotation is such a candidate, so refining it could only reach another candidate's solution.
 
 Everything is written for 6 unknowns: the normal equations are split into their 3 × 3 rotation and
 translation blocks, and the small symmetric matrices are factored in closed form, without a general
@@ -53,6 +63,9 @@ import numpy as np
 
 EPS_RANK = 1e-12  # an eigenvalue of JᵀJ below this fraction of its trace is zero (singular values: 1e-6)
 GRID = 48  # samples of the circle of rotations when the remaining rows are bilinear
+FAR = 1e6  # squared rows this many times the accepted ones are far from every solution
+TRAP = 1e-2  # a start this near (rad, and this times L in mm) where an earlier one stalled goes there too
+STALL = 10  # Gauss–Newton steps that reduce rows far from every solution by less than 1 % in all: a local minimum
 
 
 # == 3-vectors and small matrices, written out ======================================================
@@ -133,6 +146,12 @@ def _turn(q, d):
 def _rot_f(q) -> float:
     """3 − tr R = 4 sin²(θ/2): the rotation measure minimised (increasing with the angle θ)."""
     return 4.0 * (q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+
+
+def _same_rotation(p, q) -> bool:
+    """The same rotation to rounding (unit quaternions, either sign)."""
+    return (max(abs(p[0] - q[0]), abs(p[1] - q[1]), abs(p[2] - q[2]), abs(p[3] - q[3])) <= 1e-14 or
+            max(abs(p[0] + q[0]), abs(p[1] + q[1]), abs(p[2] + q[2]), abs(p[3] + q[3])) <= 1e-14)
 
 
 def angle(q) -> float:
@@ -560,9 +579,11 @@ class _Blocks:
 class _Local:
     """Gauss–Newton onto the solutions, then the sequential quadratic programme on them."""
 
-    def __init__(self, rows: Rows):
+    def __init__(self, rows: Rows, far2: float = math.inf):
         self.rows = rows
         self.L = rows.L
+        self.far2 = far2  # squared rows this large are far from every solution
+        self.traps: list[tuple] = []  # where earlier starts stalled (q, v), and rows still larger there (g2)
 
     def feasible(self, g2) -> bool:
         return g2 <= (self.rows.tol * 10.0) ** 2
@@ -572,10 +593,14 @@ class _Local:
         decrease) from (q, v). Returns (q, v, blocks) where the rows stop decreasing."""
         rows, L = self.rows, self.L
         B = rows.at(q, v)
+        history = []  # the squared rows after each step
         for _ in range(iterations):
             g2 = B.g2
             if g2 <= rows.tol ** 2:
                 break
+            history.append(g2)
+            if g2 > self.far2 and len(history) > STALL and g2 >= 0.99 * history[-1 - STALL]:
+                break  # stalled far from every solution: less than 1 % down in STALL steps
             yd, yv = B.yd, B.yv
             nd = math.sqrt(_dot(yd, yd)) / L
             alpha = 1.0 if nd <= 1.0 else 1.0 / nd
@@ -590,9 +615,25 @@ class _Local:
                 return q, v, B
             step = alpha * math.sqrt(_dot(yd, yd) + _dot(yv, yv))
             q, v, B = qt, vt, Bt
+            if self.traps and self._trapped(q, v, Bt.g2):
+                break
             if step <= 1e-15 * L or Bt.g2 > 0.999999 * g2 and step <= 1e-9 * L:
                 break
         return q, v, B
+
+    def _trapped(self, q, v, g2) -> bool:
+        """(q, v), with squared rows g2, is within TRAP (rad, and TRAP L mm) of where an earlier start
+        stalled, and its rows are still larger than that trap's bound."""
+        c2 = 1.0 - TRAP * TRAP / 8.0  # cos(TRAP / 2)
+        r2 = (TRAP * self.L) ** 2
+        for p, u, bound in self.traps:
+            if g2 <= bound:
+                continue
+            d = abs(p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3])
+            w = (v[0] - u[0], v[1] - u[1], v[2] - u[2])
+            if d >= c2 and _dot(w, w) <= r2:
+                return True
+        return False
 
     def descend(self, q, v, B, iterations=40):
         """From a solution, the nearest one: Newton steps on 3 − tr R along the solutions in the directions
@@ -747,9 +788,9 @@ def _family(rows: Rows, d, e):
     M1 = K @ R0  # R(φ) = M0 + sin φ M1 + cos φ M2
     M2 = -(K @ M1)
     M0 = R0 - M2
-    P = rows.X @ np.stack([M0.reshape(9), M1.reshape(9), M2.reshape(9)], axis=1)  # (m, 3)
+    P = rows.X @ np.array((M0.reshape(9), M1.reshape(9), M2.reshape(9))).T  # (m, 3)
     P[:, 0] += rows.k
-    tr1, tr2 = float(np.trace(M1)), float(np.trace(M2))
+    tr1, tr2 = float(M1[0, 0] + M1[1, 1] + M1[2, 2]), float(M2[0, 0] + M2[1, 1] + M2[2, 2])
     m1 = rows.m1
     tol = (rows.tol * 10.0) ** 2
 
@@ -785,25 +826,33 @@ def _family(rows: Rows, d, e):
     # smallest rotation is a solution it is the answer; else scan the circle for the roots
     if rows.fit(_quat(smallest))[1] <= tol:
         return [smallest]
-    phis = np.arange(GRID) * (2.0 * math.pi / GRID)
-    sn, cs = np.sin(phis), np.cos(phis)
-    b = P[:, 0][None, :] + sn[:, None] * P[:, 1][None, :] + cs[:, None] * P[:, 2][None, :]  # (G, m)
+    phis, S = _CIRCLE  # S: the rows (1, sin φ, cos φ) of the samples
+    b = S @ P.T  # (G, m)
     A = np.empty((GRID, rows.m, 3))
     A[:, :m1] = rows.av[None]
-    U = [rows.Mb @ M.T for M in (M0, M1, M2)]  # rows M m_j
-    A[:, m1:] = -(U[0][None] + sn[:, None, None] * U[1][None] + cs[:, None, None] * U[2][None])
-    N = np.einsum("gmi,gmj->gij", A, A)
-    r = np.einsum("gmi,gm->gi", A, b)
-    N += (1e-12 * np.trace(N, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(3)
-    x = np.linalg.solve(N, -r[..., None])[..., 0]
-    res = np.einsum("gmi,gi->gm", A, x) + b
-    res = np.einsum("gm,gm->g", res, res)
-    top = float(res.max())
+    U = (rows.Mb @ np.hstack((M0.T, M1.T, M2.T))).reshape(rows.nb, 3, 3)  # U[j, k] = M_k m_j
+    A[:, m1:] = -(S @ U.transpose(1, 0, 2).reshape(3, rows.nb * 3)).reshape(GRID, rows.nb, 3)
+    At = A.transpose(0, 2, 1)  # batched products (einsum is slower on arrays this small)
+    N = At @ A
+    r = At @ b[:, :, None]
+    N += (1e-12 * (N[:, 0, 0] + N[:, 1, 1] + N[:, 2, 2]) + 1e-300)[:, None, None] * np.eye(3)
+    x = np.linalg.solve(N, -r)
+    res = (A @ x)[:, :, 0] + b
+    res = (res * res).sum(axis=1).tolist()
+    top = max(res)
     out = []
     for k in range(GRID):
         if res[k] <= res[k - 1] and res[k] <= res[(k + 1) % GRID] and res[k] < 0.25 * top:
-            out.append(_Approx(at(float(phis[k]))))
+            out.append(_Approx(at(phis[k])))
     return out
+
+
+def _circle():
+    phis = np.arange(GRID) * (2.0 * math.pi / GRID)
+    return phis.tolist(), np.stack((np.ones(GRID), np.sin(phis), np.cos(phis)), axis=1)
+
+
+_CIRCLE = _circle()
 
 
 class _Approx:
@@ -817,8 +866,9 @@ class _Approx:
 
 # == the driver =====================================================================================
 
-def _cube_rotations() -> list:
-    """The 24 rotations that map the cube onto itself: the last starting points."""
+@lru_cache(maxsize=1)
+def _cube_rotations() -> tuple:
+    """The 24 rotations that map the cube onto itself (quaternions): the last starting points but one."""
     out = []
     for perm in ((0, 1, 2), (1, 2, 0), (2, 0, 1), (1, 0, 2), (0, 2, 1), (2, 1, 0)):
         for signs in ((1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1), (-1, 1, 1), (1, -1, 1), (1, 1, -1),
@@ -827,8 +877,8 @@ def _cube_rotations() -> list:
             for i, (j, sgn) in enumerate(zip(perm, signs)):
                 R[i, j] = sgn
             if np.linalg.det(R) > 0:
-                out.append(R)
-    return out
+                out.append(_quat(R))
+    return tuple(out)
 
 
 @lru_cache(maxsize=1)
@@ -862,8 +912,9 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     where the local solve starts again when it fails from the pure translation; ``accept2`` the squared
     rows still accepted as a solution. Without a solution: the best least-squares motion found."""
     rows = Rows(rels)
-    local = _Local(rows)
-    accept2 = max(accept2 or 0.0, (rows.tol * 10.0) ** 2)
+    limit = max(accept2 or 0.0, (rows.tol * 10.0) ** 2)  # the squared rows accepted
+    far2 = FAR * limit
+    local = _Local(rows, far2)
     c = rows.c
     q0 = (1.0, 0.0, 0.0, 0.0)
     # 1. a pure translation
@@ -871,6 +922,7 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
     if local.feasible(g2):
         return Found(q0, start_v, c, rows.at(q0, start_v), True, "translation", rows.evals)
     tried = []  # least-squares results, for the report when nothing solves
+    far: list[tuple] = []  # exact closed-form candidates left unrefined
     # 2. closed forms from direction pairs
     cands = _candidates(rows)
     if cands:
@@ -882,8 +934,15 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
                 break  # a root near a sample turns by at most the samples' spacing more than it
             v, g2 = rows.fit(q)
             if not local.feasible(g2):
+                if k < len(exact) and g2 > far2:
+                    # every solution's rotation is an exact candidate (two pairs fix R up to their senses;
+                    # one pair and the closed-form roots of the rest): refining one whose rows stay far
+                    # from vanishing can only reach another candidate's solution (refined last, when
+                    # nothing else solves)
+                    far.append((q, v))
+                    continue
                 q, v, B = local.reach(q, v)
-                if B.g2 > accept2:
+                if B.g2 > limit:
                     tried.append((B.g2, q, v, B))
                     continue
                 v = B.least_squares_v(v)[0]
@@ -892,29 +951,62 @@ def nearest(rels, seeds=(), accept2: float | None = None) -> Found:
             found.sort(key=lambda t: (t[0], t[1]))
             _, _, q, v = found[0]
             B = rows.at(q, v)
-            return Found(q, v, c, B, B.g2 <= accept2, "closed form", rows.evals)
+            return Found(q, v, c, B, B.g2 <= limit, "closed form", rows.evals)
     # 3. the local solve from the pure translation, else from each relation's own solution, else from the
     # rotations of the cube, else from rotations spread over the group
     def starts():
-        yield q0, start_v
+        yield q0, start_v, False
         for R in (seeds() if callable(seeds) else seeds):
-            yield _quat(R), None
-        for R in _cube_rotations():
-            yield _quat(R), None
+            yield _quat(R), None, False
+        for q in _cube_rotations():
+            yield q, None, False
         for q in _spread_rotations():
-            yield q, None
+            yield q, None, True
     unbounded = []  # solutions from which the rotation decreases only as the translation grows
-    for k, (q, vs) in enumerate(starts()):
-        q, v, B = local.reach(q, rows.fit(q)[0] if vs is None else vs)
-        if B.g2 > accept2:
-            tried.append((B.g2, q, v, B))
+    seen: list[tuple] = []  # the rotations started from: a start again from one of them goes where it went
+    inexact = None  # the first solution within the accepted rows but not exact, while others look further
+    exact2 = (rows.tol * 10.0) ** 2
+    for k, (q, vs, spread) in enumerate(starts()):
+        if spread and inexact is not None:
+            break  # the relations' own solutions and the cube's rotations found no exact solution
+        if any(_same_rotation(q, p) for p in seen):
             continue
+        seen.append(q)
+        q, v, B = local.reach(q, rows.fit(q)[0] if vs is None else vs)
+        if B.g2 > limit:
+            tried.append((B.g2, q, v, B))
+            if B.g2 > local.far2:
+                local.traps.append((q, v, local.far2))
+            continue
+        if B.g2 > exact2 and inexact is not None:
+            continue  # another inexact one: the first is kept
         q1, v1, B1, converged = local.descend(q, v, B)
+        how = "local" if k == 0 else "local, another start"
+        if converged and B1.g2 > exact2 and inexact is None:
+            # a least-squares minimum within the accepted rows: an exact solution may lie elsewhere (a
+            # situation consistent only to its written decimals has none, and keeps this one)
+            inexact = Found(q1, v1, c, B1, True, how, rows.evals)
+            local.traps.append((q, v, exact2))
+            continue
         if converged:
-            return Found(q1, v1, c, B1, True, "local" if k == 0 else "local, another start", rows.evals)
+            return Found(q1, v1, c, B1, True, how, rows.evals)
         unbounded.append((q, v, B))
+    if inexact is not None:
+        inexact.evals = rows.evals
+        return inexact
     if unbounded:  # no start leads to a nearest solution: the first solution reached
         q, v, B = unbounded[0]
         return Found(q, v, c, B, True, "local, unbounded", rows.evals)
+    local.traps = []  # what is left is finished to the end
+    for q, v in far:
+        q, v, B = local.reach(q, v)
+        if B.g2 <= limit:
+            v = B.least_squares_v(v)[0]
+            return Found(q, v, c, rows.at(q, v), True, "closed form", rows.evals)
+        tried.append((B.g2, q, v, B))
     g2, q, v, B = min(tried, key=lambda t: t[0])
+    local.far2 = math.inf  # the nearest motion, to the end: the report names the conflicting relations
+    q, v, B = local.reach(q, v)
+    if B.g2 <= limit:  # pragma: no cover - a stalled start that was a solution after all
+        return Found(q, v, c, B, True, "local, another start", rows.evals)
     return Found(q, v, c, B, False, "least squares", rows.evals)
