@@ -40,11 +40,9 @@ from .geometry import (Pose, clamp_to_segment, common_perpendicular_feet,
                        line_plane_intersection, matrix_to_quaternion, nearest_point_of_disk_to_line,
                        nearest_point_to_line_in_plane, normalize, perpendicular, plane_plane_line, project_on_line,
                        reject, rotation_between)
+from .tolerances import ACCEPT_MM, ACCEPT_RAD, NO_AXIS, SAME_DIRECTION, SAME_MM
+from .tolerances import PARALLEL_SIN as PARALLEL, SOLVER_EXACT as TOL  # the short names the formulas use
 
-TOL = 1e-9  # mm and rad: what the solver's own steps reach (a relation then holds exactly)
-ACCEPT_MM = 1e-2  # mm: a relation holds when its point is this near its carrier...
-ACCEPT_RAD = 1e-4  # rad: ...and its directions this near (docs/solver.md, "Tolerances")
-PARALLEL = 1e-12  # below this sine, two directions are parallel
 METHODS = ("auto", "isolated", "sequential", "exact", "global")
 
 
@@ -159,7 +157,7 @@ class Motion:
         q = matrix_to_quaternion(self.R)
         s = float(np.linalg.norm(q[1:]))
         angle = 2.0 * float(np.arctan2(s, q[0]))
-        if s < 1e-15:
+        if s < NO_AXIS:
             return np.array([0.0, 0.0, 1.0]), 0.0
         return q[1:] / s, angle
 
@@ -468,15 +466,15 @@ class _Rot:
 
 
 def _parallel(u, v) -> bool:
-    return float(np.linalg.norm(np.cross(u, v))) <= 1e-9
+    return float(np.linalg.norm(np.cross(u, v))) <= SAME_DIRECTION
 
 
 def _same_point(p, q) -> bool:
-    return float(np.linalg.norm(p - q)) <= 1e-9
+    return float(np.linalg.norm(p - q)) <= SAME_MM
 
 
 def _on_axis(p, ap, av) -> bool:
-    return float(np.linalg.norm(reject(p - ap, av))) <= 1e-9
+    return float(np.linalg.norm(reject(p - ap, av))) <= SAME_MM
 
 
 def _constraints(rel: Rel) -> tuple[_T, list[_Rot]]:
@@ -508,9 +506,9 @@ def _combine_t(i: _T, j: _T) -> _T:
     if i.kind == "line" and j.kind == "line":
         return i if _parallel(i.v, j.v) else _T("none")
     if i.kind == "line" and j.kind == "plane":
-        return i if abs(float(np.dot(i.v, j.v))) <= 1e-9 else _T("none")
+        return i if abs(float(np.dot(i.v, j.v))) <= SAME_DIRECTION else _T("none")
     if i.kind == "plane" and j.kind == "line":
-        return j if abs(float(np.dot(i.v, j.v))) <= 1e-9 else _T("none")
+        return j if abs(float(np.dot(i.v, j.v))) <= SAME_DIRECTION else _T("none")
     return i if _parallel(i.v, j.v) else _T("none")  # plane, plane: the thesis allows no line
 
 

@@ -87,3 +87,21 @@ REST_RAD_S = 1e-3
 
 #: mm: a penetration this shallow between two solids is a contact, not a collision (the static checks)
 TOUCH_MM = 0.2
+
+# -- the solver (docs/solver.md, "Tolerances") ----------------------------------------------------------
+
+#: mm and rad: what the solver's own steps reach; a relation within it holds exactly
+SOLVER_EXACT = 1e-9
+
+#: mm: a relation holds when its point is this near its carrier (coordinates written with 3 decimals)...
+ACCEPT_MM = 1e-2
+
+#: rad: ... and its directions this near
+ACCEPT_RAD = 1e-4
+
+#: dimensionless: below this sine, two directions are parallel for the solver's closed forms
+PARALLEL_SIN = 1e-12
+
+#: dimensionless: the norm of a quaternion's vector part below which its rotation has no axis (the
+#: solver's axis–angle of a solution)
+NO_AXIS = 1e-15
