@@ -6,7 +6,9 @@ frame a frame — thesis §3.5's relation types), the extents the solver's rotat
 segment, a face's polygon or disk: thesis §4.4), and which side of a relation moves. Check, lower,
 `lmobj solve` and the run-time executor all build their relations here, so that a situation solved at run
 time on the nominal model (an :class:`.ir.EntityRef` carries the same extents) gives the compile-time answer.
-:mod:`.solve` keeps only the mathematics.
+:mod:`.solve` keeps only the mathematics; the runtime reaches it through this module (``solve``,
+``relation_residual``, ``Geo``, ``Rel`` are re-exported), so that it depends on the compiler through the
+IR, the world model and the situations.
 """
 
 from __future__ import annotations
@@ -15,7 +17,10 @@ import numpy as np
 
 from . import codes, ir
 from .geometry import Pose
-from .solve import Geo, Rel
+from .solve import Geo, Rel, relation_residual, solve
+
+__all__ = ["KINDS", "Geo", "Rel", "entity_ref", "geo", "geo_of_ref", "relation_residual", "relations_of",
+           "relations_of_refs", "solve"]
 
 #: a world entity's kind -> the solver's (and the IR's) kind
 KINDS = {"SOMMET": "point", "POINT": "point", "ARETE": "line", "DROITE": "line", "AXE": "axis",

@@ -233,7 +233,7 @@ class Executor:
         return relations_of_refs(refs, pose_of)
 
     def verify(self, e: ir.EVerify) -> bool:
-        from lmobj.compiler.solve import relation_residual
+        from lmobj.compiler.situations import relation_residual
 
         res = [relation_residual(r) for r in self.rels(e.relations)]
         ok = all(r.distance <= e.tol_mm and r.angle <= e.tol_rad for r in res)
@@ -247,7 +247,7 @@ class Executor:
     # -- nodes ---------------------------------------------------------------------------------------
     def _resolve(self, refs) -> Pose:
         """The tool's target for a situation solved on the run-time model."""
-        from lmobj.compiler.solve import solve
+        from lmobj.compiler.situations import solve
 
         sol = solve(self.rels(refs))
         if not sol.ok:

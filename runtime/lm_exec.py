@@ -482,7 +482,7 @@ class LMRun:
         raise AssertionError(f)  # pragma: no cover - the checker knows every function
 
     def vrfrel(self, e: S.Call, args) -> bool:
-        from lmobj.compiler.solve import Geo, Rel, relation_residual
+        from lmobj.compiler.situations import Geo, Rel, relation_residual
 
         geos = []
         for (kind, frame, point, direction), side in ((args[0:4], "mover"), (args[4:8], "fixed")):

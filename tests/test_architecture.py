@@ -17,12 +17,12 @@ from conftest import ROOT
 #: the command layer: argument parsing, exit statuses, what goes to standard output. Nothing below imports it.
 COMMANDS = {"lmobj.compiler.cli", "lmobj.compiler.solve_command", "lmobj.runtime.cli", "lmobj.runtime.__main__"}
 
-#: what the runtime may import from the compiler: the IR, the world model, the situations and the solver (situations, solve, nearest), the
+#: what the runtime may import from the compiler: the IR, the world model, the situations (the solver only through them), the
 #: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, tolerances, convex pieces, spans,
 #: diagnostics and their codes, names, files, what the commands share). Never a pass (parse, check, lower and its lowering/ modules, the static
 #: checks, the contact parameters): the IR carries what they decided.
 RUNTIME_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
-    "ir", "world", "situations", "solve", "nearest", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
+    "ir", "world", "situations", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
     "diagnostics", "codes", "names", "files", "command", "convex", "tolerances")}
 #: ... and these, only from these runtime modules: reading a ``.lmo`` compiles it (the command too, for its
 #: inputs); ``python -m lmobj.runtime``
