@@ -13,7 +13,8 @@
    (LMOBJ_NO_CACHE=1, so yourdfpy is imported).
 
 3. With --sizes: only the parse time per instruction by program size (the annexe-a mix), as lmobjc parses
-   (the garbage collector paused), with the collector running, and raw Lark on the same text.
+   (the garbage collector paused), with the collector running, raw Lark on the same text, the check's
+   time per instruction, and parse + check over raw Lark.
 
 Prints a Markdown table for docs/performance.md.
 """
@@ -97,20 +98,23 @@ def scaling(sizes: list[int], repeat: int) -> list[dict]:
     plain tree, no AST) on the same folded text; medians of ``repeat`` runs after a warm-up."""
     import gc
 
+    from lmobj.compiler.check import check
     from lmobj.compiler.diagnostics import Diagnostics
     from lmobj.compiler.parse import _parse_forms, parse_program
+    from lmobj.compiler.pipeline import load_world
     from lmobj.compiler import ast
     from lmobj.compiler.names import fold_accents
     from lmobj.compiler.source import SourceFile
     from lmobj.grammar import build_parser
 
     raw = build_parser()
+    world = load_world(WORLD, Diagnostics())
     out = []
     for n in sizes:
         text = annexe_a_mix(n)
-        source = SourceFile.from_text("generated.lmo", text)
+        source = SourceFile.from_text(str(WORLD.parent / "generated.lmo"), text)
         folded = fold_accents(text)
-        runs = {"parse": [], "parse, collector running": [], "raw Lark": []}
+        runs = {"parse": [], "parse, collector running": [], "raw Lark": [], "check": []}
         for k in range(repeat + 1):
             t0 = time.perf_counter()
             program = parse_program(source, Diagnostics())
@@ -119,10 +123,15 @@ def scaling(sizes: list[int], repeat: int) -> list[dict]:
             t2 = time.perf_counter()
             raw.parse(folded, start="program")
             t3 = time.perf_counter()
+            diags = Diagnostics()
+            check(program, world, diags)
+            t4 = time.perf_counter()
+            assert not diags.has_errors, [d.message for d in diags.sorted()[:3]]
             if k:
                 runs["parse"].append(t1 - t0)
                 runs["parse, collector running"].append(t2 - t1)
                 runs["raw Lark"].append(t3 - t2)
+                runs["check"].append(t4 - t3)
             gc.collect()
         count = sum(1 for _ in ast.walk_instructions(program.instructions))
         out.append({"instructions": count, **{key: statistics.median(v) / count * 1e6 for key, v in runs.items()}})
@@ -151,11 +160,12 @@ def main() -> None:
                     help="comma-separated program sizes: print only the parse time per instruction by size")
     args = ap.parse_args()
     if args.sizes:
-        print("| instructions | parse (µs/instr) | collector running (µs/instr) | raw Lark (µs/instr) |")
-        print("|---:|---:|---:|---:|")
+        print("| instructions | parse (µs/instr) | collector running (µs/instr) | raw Lark (µs/instr) | "
+              "check (µs/instr) | parse + check / raw Lark |")
+        print("|---:|---:|---:|---:|---:|---:|")
         for r in scaling([int(x) for x in args.sizes.split(",")], args.repeat):
             print(f"| {r['instructions']:,} | {r['parse']:.0f} | {r['parse, collector running']:.0f} | "
-                  f"{r['raw Lark']:.0f} |")
+                  f"{r['raw Lark']:.0f} | {r['check']:.0f} | {(r['parse'] + r['check']) / r['raw Lark']:.2f} |")
         return
     print("| mix | instructions | tokens/instr | parse (s) | check (s) | instructions/s |")
     print("|---|---:|---:|---:|---:|---:|")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import math
 import re
 import threading
 from contextlib import contextmanager
@@ -34,7 +35,7 @@ from . import ast, codes
 from .diagnostics import Diagnostics, Label
 from .names import did_you_mean, fold_accents
 from .source import SourceFile, Span
-from .limits import MAX_MAGNITUDE, in_range
+from .limits import MAX_MAGNITUDE
 
 
 
@@ -442,9 +443,18 @@ class _Builder(Transformer):
         return Span(self.source, self.offset + tok.start_pos, self.offset + tok.end_pos)
 
     def _span(self, first, last) -> Span:
-        a = self._tspan(first) if isinstance(first, Token) else first.span
-        b = self._tspan(last) if isinstance(last, Token) else last.span
-        return a.to(b)
+        """From the start of ``first`` to the end of ``last`` (tokens or nodes); written out, without
+        the two spans :meth:`Span.to` would join (this runs for every node)."""
+        off = self.offset
+        if isinstance(first, Token):
+            a0, a1 = off + first.start_pos, off + first.end_pos
+        else:
+            a0, a1 = first.span.start, first.span.end
+        if isinstance(last, Token):
+            b0, b1 = off + last.start_pos, off + last.end_pos
+        else:
+            b0, b1 = last.span.start, last.span.end
+        return Span(self.source, a0 if a0 < b0 else b0, a1 if a1 > b1 else b1)
 
     def _text(self, tok: Token) -> str:
         return self.source.text[self.offset + tok.start_pos:self.offset + tok.end_pos]
@@ -455,7 +465,7 @@ class _Builder(Transformer):
     def _number(self, tok: Token) -> ast.Number:
         value = float(tok)
         span = self._tspan(tok)
-        if not in_range(value):
+        if not (math.isfinite(value) and abs(value) <= MAX_MAGNITUDE):  # limits.in_range, for one number
             self.diags.error(codes.MALFORMED_NUMBER, f"number `{tok}` is out of range", span,
                              notes=(f"numbers are finite and at most {MAX_MAGNITUDE:g} in magnitude",))
             value = 0.0
