@@ -138,8 +138,9 @@ def table(rows: list[dict], key: str, title: str, file=None) -> None:
     for r in rows:
         groups[r[key]].append(r)
     print(f"| {title} | situations | " + " | ".join(f"{m}: solved, median (µs), p99 (µs)" for m in METHODS) +
-          " | least_squares / ours | SLSQP / ours | ours no farther than SLSQP |", file=file)
-    print("|---:|---:|" + "---|" * len(METHODS) + "---:|---:|---:|", file=file)
+          " | least_squares / ours | SLSQP / ours | SLSQP / ours where SLSQP solves | ours no farther than SLSQP |",
+          file=file)
+    print("|---:|---:|" + "---|" * len(METHODS) + "---:|---:|---:|---:|", file=file)
     for g in sorted(groups):
         rs = groups[g]
         cells = []
@@ -149,8 +150,13 @@ def table(rows: list[dict], key: str, title: str, file=None) -> None:
             med[m] = statistics.median(ts)
             cells.append(f"{sum(r[m][1] for r in rs) / len(rs):.2%}, {med[m]:,.0f}, {_p99(ts):,.0f}")
         near = [r["nearer"] for r in rs if r["nearer"] is not None]
+        # SLSQP fails fast where it cannot take the rows (more equations than unknowns): its median over a
+        # row mixes those failures in; compared again on the situations it solves, both timed on those
+        solved = [r for r in rs if r["SLSQP"][1]]
+        where = (f"{statistics.median(r['SLSQP'][0] for r in solved) / statistics.median(r['ours'][0] for r in solved):.1f}"
+                 f" ({len(solved)})" if solved else "—")
         print(f"| {g} | {len(rs)} | " + " | ".join(cells) +
-              f" | {med['least_squares'] / med['ours']:.1f} | {med['SLSQP'] / med['ours']:.1f} | "
+              f" | {med['least_squares'] / med['ours']:.1f} | {med['SLSQP'] / med['ours']:.1f} | {where} | "
               f"{f'{sum(near)}/{len(near)}' if near else '—'} |", file=file)
 
 
