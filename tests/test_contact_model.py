@@ -20,11 +20,17 @@ HERE = ROOT / "tests" / "contact"
 CONF = ROOT / "tests" / "conformance"
 
 
-def ir_of(path: Path, **kw) -> dict:
+def ir_of(path: Path, *, warnings: tuple = (), **kw) -> dict:
     r = compile_program(path, target="ir", **kw)
     assert r.ok, [(d.code, d.message) for d in r.diagnostics]
-    assert not r.diagnostics, [(d.code, d.message) for d in r.diagnostics]
+    assert [d.code for d in r.diagnostics] == list(warnings), [(d.code, d.message) for d in r.diagnostics]
     return json.loads(r.output)
+
+
+def warned(program: str) -> tuple:
+    """A skewed wall sought along the tool's principal axis first: where it is found decides where the
+    prism ends along it, and the wall x = 0 is sought from the pose the run measures (W006)."""
+    return ("W006",) if program.endswith("-oblique") else ()
 
 
 def nodes(instructions):
@@ -36,11 +42,15 @@ def nodes(instructions):
             yield from nodes(c["body"])
 
 
-def test_maintained_contacts_on_faces_at_80_degrees_seat_the_prism_exactly():
-    """Bottom, then the first wall keeping the bottom, then the second wall (80° from the first) keeping
-    both: the model is the seated prism, whose frame is the corner's (before, each contact was solved
-    alone and the model left a maintained wall)."""
-    ir = ir_of(HERE / "coin-80.lmo")
+CORNERS = ["coin-80", "coin-100", "coin-80-oblique", "coin-100-oblique"]
+
+
+@pytest.mark.parametrize("program", CORNERS)
+def test_maintained_contacts_in_skewed_corners_seat_the_prism_exactly(program):
+    """Bottom, then the first wall keeping the bottom, then the second wall (80° or 100° from the first)
+    keeping both, the walls in either order: the model is the seated prism, whose frame is the corner's
+    (before, each contact was solved alone and the model left a maintained wall)."""
+    ir = ir_of(HERE / f"{program}.lmo", warnings=warned(program))
     final, coin = ir["final_model"]["prisme"], ir["final_model"]["coin"]
     assert np.allclose(final["position"], coin["position"], atol=1e-6)
     assert np.allclose(final["quaternion"], coin["quaternion"], atol=1e-9)
@@ -105,6 +115,65 @@ def test_the_prism_seats_in_simulation_as_the_model_says(tmp_path):
     assert float(np.linalg.norm(prism.t - coin.t)) < 0.5
     cos = (float(np.trace(prism.R.T @ coin.R)) - 1.0) / 2.0
     assert math.degrees(math.acos(max(-1.0, min(1.0, cos)))) < 0.5
+
+
+def true_against_model(program: Path, tmp_path: Path, *, held: bool = False) -> tuple[float, float, dict]:
+    """Run ``program`` with no uncertainty (``held``: without its final LACHER, the prism still pressed
+    on its contacts): the true prism against the IR's final model (mm, degrees), and how far each vertex
+    of the faces kept is above (+) or into (−) the true corner's plane (mm)."""
+    from lmobj.compiler.geometry import Pose
+    from lmobj.runtime.executor import Options
+    from lmobj.runtime.run import execute
+
+    if held:
+        text = program.read_text(encoding="utf-8").replace("(LACHER (r-robot SUR r3))\n", "")
+        world = HERE / ("coin-80.lmw" if "coin-80" in program.name else "coin-100.lmw")  # its INIT-GEO
+        shutil.copy(world, tmp_path / world.name)
+        program = tmp_path / program.name
+        program.write_text(text, encoding="utf-8")
+    r = compile_program(program, target=None)
+    assert r.ok, [(d.code, d.message) for d in r.diagnostics]
+    model = ir_of(program, warnings=warned(program.stem))["final_model"]["prisme"]
+    report = execute(r.ir, r.world, Options(), model_dir=tmp_path)
+    assert report.status == "ok", report.failure
+    pose = lambda d: Pose.from_quaternion(d["quaternion"], d["position"])  # noqa: E731
+    true, coin, m = pose(report.true_final["prisme"]), pose(report.true_final["coin"]), pose(model)
+    cos = (float(np.trace(true.R.T @ m.R)) - 1.0) / 2.0
+    (corps,) = next(s for s in r.world.solids if s.name == "prisme").components
+    skew = math.radians(10.0 if "coin-80" in program.name else -10.0)  # the third wall's turn (the .lmw)
+    heights = {}  # F1 (the prism's face 0) on the floor, F2 (face 2) on x = 0, F3 (face 3) on the third wall
+    for face, normal in ((0, (0, 0, 1)), (2, (1, 0, 0)), (3, (-math.sin(skew), math.cos(skew), 0))):
+        n = coin.R @ np.asarray(normal, float)
+        heights[face] = [float(n @ (true.apply(corps.vertices[i]) - coin.t)) for i in corps.faces[face]]
+    return float(np.linalg.norm(true.t - m.t)), math.degrees(math.acos(max(-1.0, min(1.0, cos)))), heights
+
+
+def test_a_wall_kept_in_an_obtuse_corner_does_not_stop_the_last_contact(tmp_path):
+    """100° corner, the skewed wall kept while the wall x = 0 is sought along −x: the seek and the
+    re-making slide on the kept planes (before, the seek pressed into the obtuse wall and stopped on it,
+    0.5 mm off the wall x = 0), and every face ends on its wall, released as the model says."""
+    dist, ang, heights = true_against_model(HERE / "coin-100-oblique.lmo", tmp_path)
+    assert dist < 0.1 and ang < 0.1, (dist, ang)
+    assert all(abs(h) < 0.1 for hs in heights.values() for h in hs), heights
+
+
+@pytest.mark.parametrize("program", CORNERS[2:] + [pytest.param(p, marks=pytest.mark.slow) for p in CORNERS[:2]])
+def test_the_kept_faces_stay_flat_while_held(program, tmp_path):
+    """Each contact made keeping others turns only about what they leave free (a face kept on the floor:
+    about the floor's normal; two walls: not at all), so the faces kept stay flat: pressed, before the
+    release, the prism is within 0.2° of the model (before: up to 0.84°); its position is off by the
+    simulated contacts' interpenetration under the pressing force (0.1–0.4 mm, docs/runtime.md)."""
+    dist, ang, heights = true_against_model(HERE / f"{program}.lmo", tmp_path, held=True)
+    assert ang < 0.2, (dist, ang, heights)
+    assert all(-0.45 < h < 0.05 for hs in heights.values() for h in hs), heights  # on (into) each wall
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("program", CORNERS)
+def test_the_prism_released_in_a_skewed_corner_is_where_the_model_says(program, tmp_path):
+    dist, ang, heights = true_against_model(HERE / f"{program}.lmo", tmp_path)
+    assert dist < 0.1 and ang < 0.1, (dist, ang)
+    assert all(abs(h) < 0.1 for hs in heights.values() for h in hs), heights
 
 
 @pytest.mark.slow
