@@ -3,9 +3,14 @@
 The model must end where the robot ends. A contact primitive (§4.3.1) translates along its seek
 direction (a tool axis, or SUIVANT's direction) until the contact is made, turns the moving feature
 about its middle (the rotation frame) to lay it flat, and makes the kept contacts (MAINTENIR) again by
-translating along the directions they were made in. So the mover's motion is a rotation about the
-rotation frame and a translation in the span of the seek direction and the kept contacts' directions;
-with SUIVANT's imposed rotation, a rotation about that axis and the kept contacts' translations.
+translating along the directions they were made in. With contacts kept, each of these translations
+slides on the other contacts' planes (:func:`.geometry.slid_moves`: the seek on the kept planes, each
+kept contact's on the others' and the new one's), and the turns are only those the kept contacts allow
+(:func:`plane_seen` gives each plane and the rotations it forbids), which the solver's rotation,
+holding them, is. So the
+mover's motion is a rotation about the rotation frame and a translation in the span of the (slid) seek
+direction and the kept contacts' (slid) directions; with SUIVANT's imposed rotation, a rotation about
+that axis and the kept contacts' translations.
 
 :func:`reached` is that motion: the rotation of the nearest pose that satisfies the contact, the
 kept contacts and the contact situation's other relations (what the solver gives, smallest rotation
@@ -34,7 +39,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .geometry import Pose, axis_angle_to_matrix, concat, reject
+from .geometry import Pose, axis_angle_to_matrix, concat, reject, slid_moves
 from .nearest import Rows, quaternion
 from .solve import Geo, Motion, Rel, relation_residual
 
@@ -130,6 +135,41 @@ def contact_frame(rel: Rel, tool: Pose, base: Pose | None = None) -> tuple[int, 
         away = tool.R @ d
     k = int(np.argmax(np.abs(d)))
     return k, (1.0 if d[k] > 0 else -1.0), away, plane
+
+
+def plane_seen(rel: Rel, tool: Pose) -> tuple[np.ndarray, tuple]:
+    """The contact's plane seen from ``tool`` (tool frame): its unit normal, the way the mover leaves it
+    (for a face on a face the mover's face, which is the plane once the contact is made, whatever the
+    turns), and the rotations the contact forbids once made (unit vectors): a face on a face turns only
+    about its normal (two), an edge on a face, or a face on an edge, about the normal and the edge (one), a
+    vertex anywhere (none)."""
+    _, _, away, _ = contact_frame(rel, tool)
+    n = tool.R.T @ away
+    if rel.type == "plane-plane":  # the mover's face, fixed in the tool frame: the plane once made
+        assert rel.a.direction is not None  # a plane's
+        n = -(tool.R.T @ rel.a.direction)
+        n = n / np.linalg.norm(n)
+        return n, tuple(_normal_basis(n))
+    n = n / np.linalg.norm(n)
+    if rel.type in ("line-plane", "plane-line"):
+        line = rel.a.direction if rel.type == "line-plane" else rel.b.direction
+        assert line is not None  # a line's
+        c = np.cross(n, tool.R.T @ line)
+        if float(np.linalg.norm(c)) > 1e-9:
+            return n, (c / np.linalg.norm(c),)
+    return n, ()
+
+
+def seek_direction(seek, kept, normal) -> np.ndarray:
+    """The direction a primitive seeks its contact (whose plane is ``normal``, tool frame) along:
+    ``seek`` slid on the planes of the contacts ``kept`` (ir.Maintained), :func:`.geometry.slid_moves`."""
+    return slid_moves(seek, normal, [m.direction for m in kept], [m.normal for m in kept])[0]
+
+
+def remake_directions(kept, normal) -> list[np.ndarray]:
+    """The directions the contacts ``kept`` are broken and made again along (tool frame), slid on the
+    planes of the others and of the contact made (``normal``), :func:`.geometry.slid_moves`."""
+    return slid_moves(np.zeros(3), normal, [m.direction for m in kept], [m.normal for m in kept])[1]
 
 
 def principal_seek(rel: Rel, tool: Pose) -> np.ndarray:

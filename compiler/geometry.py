@@ -215,6 +215,56 @@ def reject(v: np.ndarray, d: np.ndarray) -> np.ndarray:
     return v - np.dot(v, d) * d
 
 
+PARALLEL_COS = math.cos(math.radians(1.0))  # planes within 1° of each other are one plane to slide on
+
+
+def slide(direction: ArrayLike, normals: list[np.ndarray], own: ArrayLike | None = None) -> np.ndarray:
+    """``direction`` (unit) made parallel to the planes of ``normals``, unit: a motion that keeps the
+    distance to each of them. ``own``: the normal of the plane the motion seeks; a plane parallel to it is
+    not slid on (the same face), and ``direction`` itself is kept when sliding would leave it less than
+    half its approach to that plane (or nothing of it)."""
+    d = np.asarray(direction, float)
+    seeks = None if own is None else np.asarray(own, float)
+    if seeks is not None:
+        normals = [v for v in normals if abs(float(np.dot(v, seeks))) < PARALLEL_COS]
+    N = np.array([np.asarray(v, float) for v in normals]).reshape(-1, 3)
+    if not len(N):
+        return d
+    along = N.T @ (np.linalg.pinv(N @ N.T, rcond=1e-9) @ (N @ d))
+    s = d - along
+    norm = float(np.linalg.norm(s))
+    if norm < 1e-6 or float(np.linalg.norm(along)) < 1e-12:
+        return d
+    s = s / norm
+    if seeks is not None and abs(float(np.dot(s, seeks))) < 0.5 * abs(float(np.dot(d, seeks))):
+        return d
+    return s
+
+
+def slid_moves(seek: ArrayLike, normal: ArrayLike | None, kept_directions: list[np.ndarray],
+               kept_normals: list[np.ndarray | None]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The translations of a contact move that keeps contacts (thesis §4.3.1's compliant moves), all unit,
+    tool frame: the seek along ``seek`` for the contact whose plane is ``normal``, slid on the kept
+    contacts' planes, so that it does not press into them; each kept contact broken and made again along
+    its direction slid on the planes of the others and of the new contact. A plane that is None (an IR
+    that has none) is not slid on; with ``normal`` None nothing slides (the thesis's translations along
+    the axes). The compiler's model and the run's primitive both move so (compiler/contact.py,
+    runtime/primitives.py)."""
+    if normal is None:
+        return np.asarray(seek, float), [np.asarray(d, float) for d in kept_directions]
+    own = np.asarray(normal, float)
+    planes = [n for n in kept_normals if n is not None]
+    sought = slide(seek, planes, own)
+    again = []
+    for i, (d, mine) in enumerate(zip(kept_directions, kept_normals)):
+        if mine is None:
+            again.append(np.asarray(d, float))
+            continue
+        others = [n for j, n in enumerate(kept_normals) if j != i and n is not None] + [own]
+        again.append(slide(d, others, mine))
+    return sought, again
+
+
 def point_line_distance(p: np.ndarray, line_point: np.ndarray, line_dir: np.ndarray) -> float:
     """The distance (mm) of point ``p`` to the line (``line_point``, unit ``line_dir``), all (3,)."""
     return float(np.linalg.norm(reject(p - line_point, line_dir)))

@@ -259,6 +259,12 @@ class Maintained:
     sensor: int
     threshold: float
     direction: np.ndarray  # the direction the contact was made in (tool frame)
+    # the contact's plane, seen from the tool (unit, the way the mover leaves it): the other motions of
+    # the primitive slide along it; None (an IR without it): they do not
+    normal: np.ndarray | None = None
+    # the rotations it forbids (tool frame, unit): a face on a face turns only about the normal, an
+    # edge on a face about the normal and the edge; the primitive's turns leave these components out
+    locked: tuple = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,6 +292,7 @@ class Contact(Motion):
     maintained: tuple = ()
     suivant: bool = False
     guards: tuple = ()  # GARDE: the primitive stops when one of these contacts is made (Guard)
+    normal: np.ndarray | None = None  # the contact's plane, seen from the tool (unit, away): kept contacts slide on it
 
 
 @dataclass(frozen=True, eq=False)

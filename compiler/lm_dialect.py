@@ -53,6 +53,7 @@ FUNCTIONS: dict[str, tuple[tuple[str, ...], str]] = {
     "effort": ((FRAME, VEC, NUM, TAB_INT, TAB_REAL, REAL), NUM),
     "sprctct": ((VEC, REAL) + TABLES, NUM),
     "armer": ((NUM, TAB_INT, TAB_REAL), NUM),
+    "plans": ((VEC, NUM, TAB_VEC, NUM, TAB_VEC), NUM),
 }
 # drteplIJ: translate along I, turn about J (§4.3.1); contactK: translate along K, turn about the others
 IRS = {1: ("x", "y"), 2: ("x", "z"), 3: ("y", "x"), 4: ("y", "z"), 5: ("z", "x"), 6: ("z", "y")}
@@ -66,6 +67,8 @@ CONTACT_FUNCTIONS = frozenset(f for f in FUNCTIONS if f.startswith(("fcor", "ctc
                                                                     "effort")))
 #: ``armer(n, tabcapt, tabseuil)`` arms n guards (GARDE) for the next motion function, which returns 2 when
 #: one of them stops it (docs/lm.md)
+#: ``plans(VECT(n), k, tabnrm, m, tabbloq)`` gives the next contact function the planes of its contact and
+#: of its k kept contacts and the m rotations these forbid (docs/lm.md)
 #: the functions that move the robot (a statement of their own in the run's report)
 MOTION_FUNCTIONS = CONTACT_FUNCTIONS | {"dplgarde"}
 

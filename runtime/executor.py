@@ -46,10 +46,12 @@ def contact_spec(n: ir.Contact) -> primitives.ContactSpec:
     else:
         turn_axes = ()
     rotation = None if n.rotation is None else (np.asarray(n.rotation, float), np.asarray(n.rotation_point, float))
-    kept = tuple(primitives.Kept(m.sensor, m.threshold, np.asarray(m.direction, float), m.text) for m in n.maintained)
+    kept = tuple(primitives.Kept(m.sensor, m.threshold, np.asarray(m.direction, float), m.text,
+                                 None if m.normal is None else np.asarray(m.normal, float)) for m in n.maintained)
+    locked = tuple(np.asarray(v, float) for m in n.maintained for v in m.locked)
     return primitives.ContactSpec(np.asarray(n.direction, float), n.sensor, n.threshold, n.eps, n.dis_max,
                                   turn_axes, np.asarray(n.rotation_frame, float), n.moment_limit, rotation, kept,
-                                  n.instr)
+                                  n.instr, None if n.normal is None else np.asarray(n.normal, float), locked)
 
 
 class Executor:

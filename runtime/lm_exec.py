@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -94,6 +94,7 @@ class LMRun:
         self.speed, self.mode = 1.0, "LIBRE"
         self.last_failure: str | None = None
         self.armed: list = []  # armer's guards, for the next motion function
+        self.planes: tuple | None = None  # plans()'s planes, for the next contact function
         self.stmt: S.Stmt | None = None
         ctl.start(())
 
@@ -454,6 +455,9 @@ class LMRun:
         if f == "armer":  # armer(n, tabcapt, tabseuil): the guards the next motion function watches
             self.armed = self.guards(args, 0)
             return 1.0
+        if f == "plans":  # plans(VECT(n), k, tabnrm, m, tabbloq): the planes the next contact function keeps
+            self.planes = self.plane_tables(e, args)
+            return 1.0
         if f == "vect":
             return np.array([float(a) for a in args])
         if f == "quat":
@@ -507,9 +511,12 @@ class LMRun:
         if D.FUNCTIONS[f][0][0] == D.FRAME:  # the frame that moves: ROBOT or a frame bound to it
             args[0] = self.robot_frame(e.args[0])
         armed, self.armed = self.armed, []
+        planes, self.planes = self.planes, None
         if f == "dplgarde":
             return self.dplgarde(e, args, armed)
         action = self.contact_function(f, args)
+        if planes is not None and isinstance(action, primitives.ContactSpec):
+            action = self.on_planes(e, action, planes)
         kind = "effort" if f == "effort" else "retreat" if f == "sprctct" else "contact"
         spec = action if isinstance(action, primitives.ContactSpec) else None
 
@@ -646,6 +653,37 @@ class LMRun:
                 raise self.fault("a contact to keep along a zero vector (tabvap)")
             out.append(primitives.Kept(s, t, d))
         return tuple(out)
+
+    def plane_tables(self, e: S.Call, a: list) -> tuple:
+        """(the contact's normal, the k kept contacts' normals, the m locked rotations): unit vectors."""
+        normal = _unit(a[0])
+        if normal is None:
+            raise RunFailure("plans: the contact's normal is a zero vector", self.site(e))
+        out = []
+        for n_at in (1, 3):
+            n = float(a[n_at])
+            table = a[n_at + 1]
+            if not n.is_integer() or n < 0:
+                raise self.fault(f"plans: {n:g} entries: a count is a natural number")
+            if int(n) > len(table):
+                raise self.fault(f"plans: {n:g} entries asked for, the table holds {len(table)}")
+            vs = []
+            for i in range(int(n)):
+                v = None if table[i] is None else _unit(table[i])
+                if v is None:
+                    raise self.fault(f"plans: entry {i + 1} of the table has no direction")
+                vs.append(v)
+            out.append(tuple(vs))
+        return normal, out[0], out[1]
+
+    def on_planes(self, e: S.Call, spec: primitives.ContactSpec, planes: tuple) -> primitives.ContactSpec:
+        """The contact function's spec with plans()'s planes: one per kept contact, in the tables' order."""
+        normal, normals, locked = planes
+        if len(normals) != len(spec.kept):
+            raise RunFailure(f"plans gives the planes of {len(normals)} kept contacts, {spec.what} keeps "
+                             f"{len(spec.kept)}", self.site(e))
+        kept = tuple(replace(m, normal=v) for m, v in zip(spec.kept, normals))
+        return replace(spec, kept=kept, normal=normal, locked=locked)
 
     def sensor(self, v) -> int:
         s = float(v)

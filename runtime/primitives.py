@@ -21,7 +21,12 @@ of the other sign is not the contact sought).
 - an imposed rotation (SUIVANT rotation, ``fcorr``): turn positively about the given axis until the
   contact is made, at most ``dis_max`` radians.
 - maintained contacts (compliant moves, §4.3.1): each is broken by ``BREAK_MM`` against its direction,
-  the new contact is made, then each is made again along its direction.
+  the new contact is made, then each is made again along its direction. Given the contacts' planes (the
+  IR's ``normal`` and ``locked``, LM's ``plans``), the seek slides on the kept planes, each kept contact
+  is broken and made again sliding on the others' and the new contact's (geometry.slid_moves, which the
+  model follows too), and the turns leave out the rotations the kept contacts forbid (:func:`turn_axes`).
+- every turn is followed by breaking the contact (``BREAK_MM``) and making it again: a simulated face
+  pressed while it turns keeps the contact points it had (docs/runtime.md).
 
 A primitive that cannot make its contact raises :class:`~.controller.ContactFailure` (through
 ``ctl.contact_failure``): the IR stops there, the LM functions return 0 (``iret``).
@@ -30,11 +35,11 @@ A primitive that cannot make its contact raises :class:`~.controller.ContactFail
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from lmobj.compiler.geometry import Pose, axis_angle_to_matrix
+from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, slid_moves
 
 from .controller import passed
 
@@ -43,6 +48,7 @@ TURN_DEG = 1.0  # §4.3.1: "rotation autour de axe de 1 degré"
 MIN_TURN_DEG = 0.03
 MAX_TURN_DEG = 12.0  # a line-plane or plane-plane correction beyond this is a failure
 BREAK_MM = 0.4
+FREE_AXIS = 0.3  # a turn axis is kept when this much of it is free of the kept contacts' rotations
 ROUNDS = 3  # passes over the two axes of a plane-plane contact
 BACK_OFF = 2.5  # re-making a contact first backs off while the reading exceeds this many thresholds
 ROTATION_STEP_DEG = 0.1  # an imposed rotation's steps
@@ -59,6 +65,7 @@ class Kept:
     threshold: float
     direction: np.ndarray  # the direction the contact was made in (tool frame)
     text: str = ""
+    normal: np.ndarray | None = None  # its plane (tool frame, away): the other motions slide on it
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +87,8 @@ class ContactSpec:
     rotation: tuple | None = None
     kept: tuple = ()
     what: str = ""
+    normal: np.ndarray | None = None  # the contact's plane (tool frame, away): the kept ones slide on it
+    locked: tuple = ()  # the rotations the kept contacts forbid (tool frame, unit): the turns leave them out
 
 
 def _translate(ctl, d_tool: np.ndarray, dist: float) -> None:
@@ -150,38 +159,68 @@ def cancel_moment(ctl, spec: ContactSpec, axis: np.ndarray, point: np.ndarray) -
         if abs(total) > MAX_TURN_DEG:
             raise ctl.contact_failure(f"the moment about {_axis_text(axis)} ({m:.3f} N·m) did not vanish within "
                               f"{MAX_TURN_DEG:g}° ({spec.what})")
+        # a fresh contact after each turn (broken lightly, then made again): the simulated face pressed
+        # while it turned keeps reading the moment of the edge it first met (docs/runtime.md)
+        _translate(ctl, spec.direction, -BREAK_MM)
         remake(ctl, spec.direction, spec.sensor, spec.threshold, spec.eps, spec.dis_max + 2.0, spec.what)
+
+
+def turn_axes(axes, locked) -> list[np.ndarray]:
+    """The axes (tool frame, unit) a primitive turns about: the tool ``axes`` less the ``locked``
+    rotations (the kept contacts': a face kept on a face turns only about its normal), each what is left
+    of an axis once the locked and the earlier axes are taken out, if enough of it is left."""
+    locked = np.array([np.asarray(v, float) for v in locked]).reshape(-1, 3)
+    out: list[np.ndarray] = []
+    if len(locked):  # an orthonormal basis of the forbidden rotations
+        _, sv, vt = np.linalg.svd(locked)
+        out_of = list(vt[:int(np.sum(sv > 1e-9))])
+    else:
+        out_of = []
+    for a in axes:
+        v = np.eye(3)[a]
+        for u in out_of + out:
+            v = v - u * float(u @ v)
+        if float(np.linalg.norm(v)) > FREE_AXIS:
+            out.append(v / np.linalg.norm(v))
+    return out
 
 
 def contact(ctl, spec: ContactSpec) -> dict:
     """Run one contact function; what it measured (travel, turns, the last reading)."""
     what = spec.what
     detail: dict = {}
-    for m in spec.kept:  # §4.3.1 compliant moves: break what is kept, lightly
-        _translate(ctl, m.direction, -BREAK_MM)
+    # the kept contacts' planes: the seek slides on them, each kept contact is broken and made again
+    # sliding on the others' (lmobj.compiler.contact), and the turns keep them
+    sought, again = slid_moves(spec.direction, spec.normal, [m.direction for m in spec.kept],
+                               [m.normal for m in spec.kept])
+    spec = replace(spec, direction=sought)
+    for d in again:  # §4.3.1 compliant moves: break what is kept, lightly
+        _translate(ctl, d, -BREAK_MM)
     if spec.rotation is not None:
         detail["turned_deg"] = _imposed_rotation(ctl, spec)
     else:
         travelled = seek(ctl, spec.direction, spec.sensor, spec.threshold, spec.eps, spec.dis_max, what)
         detail["travelled_mm"] = round(travelled, 3)
         point = np.asarray(spec.rotation_frame, float)
-        axes = list(spec.turn_axes)
+        axes = turn_axes(spec.turn_axes, spec.locked)
         turns = [0.0] * len(axes)
         for r in range(ROUNDS):  # turning about one axis changes the moment about the other: repeat
             turned = False
             for i, a in enumerate(axes):
-                if i > 0 or r:  # §4.3.1: break the contact and make it again between the two axes
+                if i > 0 or r:  # §4.3.1: break the contact and make it again between the two axes, and
+                    # between rounds (a fresh contact: a face pressed while it turned reads a moment it no
+                    # longer has)
                     _translate(ctl, spec.direction, -BREAK_MM)
                     remake(ctl, spec.direction, spec.sensor, spec.threshold, spec.eps, spec.dis_max + 2.0, what)
-                t = cancel_moment(ctl, spec, np.eye(3)[a], point)
+                t = cancel_moment(ctl, spec, a, point)
                 turns[i] += t
                 turned = turned or abs(t) > 0
-            if not turned or len(axes) < 2:
+            if not turned or (len(axes) < 2 and not spec.kept):
                 break
         if turns:
             detail["turns_deg"] = [round(t, 4) for t in turns]
-    for m in spec.kept:  # make the kept contacts again
-        remake(ctl, m.direction, m.sensor, m.threshold, spec.eps, 2.0 * BREAK_MM + 2.0,
+    for m, d in zip(spec.kept, again):  # make the kept contacts again
+        remake(ctl, d, m.sensor, m.threshold, spec.eps, 2.0 * BREAK_MM + 2.0,
                f"{what}, keeping {m.text}" if m.text else what)
     detail["reading"] = [round(float(v), 3) for v in ctl.wrench]
     return detail

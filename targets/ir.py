@@ -138,6 +138,8 @@ def node(n: ir.Node) -> JSON:
             "rotation": None if n.rotation is None else {"axis": _v(n.rotation), "point": _v(n.rotation_point)},
             "maintained": [maintained(m) for m in n.maintained], "suivant": n.suivant,
             "guards": [guard(g) for g in n.guards]})
+        if n.normal is not None:
+            out["normal"] = _v(n.normal)
     elif isinstance(n, ir.Effort):
         out.update({"direction": _v(n.direction), "dis_max": n.dis_max,
                     "conditions": [{"sensor": ir.SENSORS[s], "above": expr(v)} for s, v in n.conditions]})
@@ -170,8 +172,11 @@ def node(n: ir.Node) -> JSON:
 
 
 def maintained(m: ir.Maintained) -> dict:
-    return {"relation": m.text, "sensor": ir.SENSORS[m.sensor], "threshold": m.threshold,
-            "direction": _v(m.direction)}
+    out = {"relation": m.text, "sensor": ir.SENSORS[m.sensor], "threshold": m.threshold,
+           "direction": _v(m.direction)}
+    if m.normal is not None:
+        out.update({"normal": _v(m.normal), "locked": [_v(v) for v in m.locked]})
+    return out
 
 
 def to_json(program: ir.Program, *, out_dir=None) -> dict:
@@ -264,6 +269,14 @@ class _Reader:
             raise FormatError(f"{v!r} is not a list of {n} numbers")
         return np.array([self.num(x) for x in v])
 
+    def unit(self, v) -> np.ndarray:
+        """A unit vector (a plane's normal, a locked rotation): normalised; a zero one is an error."""
+        a = self.vec(v)
+        norm = float(np.linalg.norm(a))
+        if norm < 1e-9:
+            raise FormatError(f"{v!r} is not a direction (zero)")
+        return a / norm
+
     def pose(self, p) -> Pose | None:
         try:
             return pose_from_json(p)
@@ -355,8 +368,10 @@ class _Reader:
                         bool(g.get("garde", True)))
 
     def maintained(self, m) -> ir.Maintained:
+        normal = m.get("normal")
         return ir.Maintained(str(m["relation"]), self.sensor(m["sensor"]), self.num(m["threshold"]),
-                             self.vec(m["direction"]))
+                             self.vec(m["direction"]), None if normal is None else self.unit(normal),
+                             tuple(self.unit(v) for v in m.get("locked", [])) if normal is not None else ())
 
     def solved(self, d) -> ir.Solved:
         m = d.get("transform_world")
@@ -406,7 +421,8 @@ class _Reader:
                 rotation=None if rot is None else self.vec(rot["axis"]),
                 rotation_point=None if rot is None else self.vec(rot["point"]),
                 maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]),
-                guards=tuple(self.guard(g) for g in d.get("guards", [])), **kw)
+                guards=tuple(self.guard(g) for g in d.get("guards", [])),
+                normal=None if d.get("normal") is None else self.unit(d["normal"]), **kw)
         if kind == "Effort":
             return ir.Effort(direction=self.vec(d["direction"]), dis_max=self.num(d["dis_max"]), conditions=tuple(
                 (self.sensor(c["sensor"]), self.expr(c["above"])) for c in d["conditions"]), **kw)

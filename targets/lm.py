@@ -114,6 +114,7 @@ class _Writer:
         self.scratch: dict[str, str] = {}  # other variables the writer needs -> type
         self.diagnostics: list[Diagnostic] = []
         self.max_table = 1
+        self.max_planes = self.max_locked = 0  # plans()'s tables: declared when used
         self.counters: list[str] = []
         self.speed: float | None = None
         self.mode: str | None = None
@@ -188,6 +189,21 @@ class _Writer:
             self.say(f"tabcapt[{i}] := {m.sensor} ; tabseuil[{i}] := {num(m.threshold)} ; tabvap[{i}] := "
                      f"{vect(m.direction)} ;")
         return str(len(triples))
+
+    def planes(self, n: ir.Contact) -> None:
+        """``plans``: the planes of the contact and of the kept ones, and the rotations these forbid, for
+        the next contact function (docs/lm.md)."""
+        kept = n.maintained
+        if n.normal is None or not kept or any(m.normal is None for m in kept):
+            return
+        locked = [v for m in kept for v in m.locked]
+        self.max_planes = max(self.max_planes, len(kept))
+        self.max_locked = max(self.max_locked, len(locked))
+        for i, m in enumerate(kept, start=1):
+            self.say(f"tabnrm[{i}] := {vect(m.normal)} ;")
+        for i, v in enumerate(locked, start=1):
+            self.say(f"tabbloq[{i}] := {vect(v)} ;")
+        self.say(f"plans({vect(n.normal)}, {len(kept)}, tabnrm, {len(locked)}, tabbloq) ;")
 
     def owner(self, solid: str | None) -> str:
         return self.solid(solid) if solid is not None else "STATION"
@@ -340,6 +356,7 @@ class _Writer:
         seuil, dismax = num(n.threshold), num(n.dis_max)
         armed = self.arm(n.guards)
         count = self.tables(n.maintained) if n.maintained else "0"
+        self.planes(n)
         tabs = f"{count}, tabcapt, tabseuil, tabvap"
         frame = transform(Pose.from_translation(n.rotation_frame))
         axis = vect(D.axis_of(direction, n.threshold))  # the sign rule: motion = −sign(seuil)·axis
@@ -525,6 +542,9 @@ class _Writer:
         self.say(f"tabcapt : TABLEAU [1..{self.max_table}] DE ENTIER ;")
         self.say(f"tabseuil : TABLEAU [1..{self.max_table}] DE REEL ;")
         self.say(f"tabvap : TABLEAU [1..{self.max_table}] DE VECTEUR ;")
+        if self.max_planes:
+            self.say(f"tabnrm : TABLEAU [1..{self.max_planes}] DE VECTEUR ;")
+            self.say(f"tabbloq : TABLEAU [1..{max(1, self.max_locked)}] DE VECTEUR ;")
         self.say("nvrep : REPERE ;")
         for ident, solid in self.objects.items():
             self.say(f"{ident} : OBJET {string(solid)} ;")

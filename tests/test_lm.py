@@ -305,6 +305,11 @@ FAULTS = {
     "zero": ("  iret := fcorf(ROBOT, 2, VZ, 0.0, 4.0, 3.0) ;", "iret : ENTIER ;", "a contact threshold of 0", 5),
     "echec": ("  SI iret = 0 ALORS ECHEC(12, 'contact (face-F1 SUR face-B1)') FINSI ;", "iret : ENTIER ;",
               "ECHEC(12): contact (face-F1 SUR face-B1)", 5),
+    "plans-zero": ("  plans(VECT(0, 0, 0), 0, tn, 0, tb) ;", "tn : TABLEAU [1..1] DE VECTEUR ;\n"
+                   "  tb : TABLEAU [1..1] DE VECTEUR ;", "plans: the contact's normal is a zero vector", 6),
+    "plans-count": ("  tn[1] := VZ ;\n  plans(VX, 1, tn, 0, tb) ;\n  iret := fcorf(ROBOT, 2, VZ, -15.0, 4.0, 3.0) ;",
+                    "tn : TABLEAU [1..1] DE VECTEUR ;\n  tb : TABLEAU [1..1] DE VECTEUR ;\n  iret : ENTIER ;",
+                    "plans gives the planes of 1 kept contacts, fcorf keeps 0", 9),
 }
 
 

@@ -159,13 +159,13 @@ def test_same_seed_same_run(tmp_path):
 
 
 def test_effort_supprimer_c_and_model_files(tmp_path):
-    """EFFORT presses until |Fz| passes 40 N; SUPPRIMER-C lifts the cube off (no contact force left);
+    """EFFORT presses until |Fz| passes 60 N; SUPPRIMER-C lifts the cube off (no contact force left);
     SAUVEGARDE-BASE writes a model file that RESTAURATION-BASE reads back into the run-time model."""
     report = run(HERE / "effort.lmo", tmp_path)
     assert report.status == "ok", report.failure
     by_node = {r.node: r for r in report.instructions}
     effort = by_node["Effort"]
-    assert effort.peak_force > 40.0 and effort.detail["pushed_mm"] > 0
+    assert effort.peak_force > 60.0 and effort.detail["pushed_mm"] > 0
     rows = [r for r in report.trace if r[1] == by_node["BreakContact"].line]
     assert abs(rows[-1][4]) < 1.0, "the contact is broken at the end of SUPPRIMER-C"
     saved = json.loads((tmp_path / "depart.lmm").read_text())

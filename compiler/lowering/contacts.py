@@ -44,17 +44,22 @@ def guards(cx: Lowering, sit, view: Pose) -> tuple:
     return tuple(out)
 
 
-def kept_triple(rel: Rel, tool: Pose) -> ir.Maintained:
-    """A contact kept (§4.3.1's triples: axis, signed force, the direction it is made again along)."""
+def kept_triple(rel: Rel, tool: Pose, *, plane: bool = True) -> ir.Maintained:
+    """A contact kept (§4.3.1's triples: axis, signed force, the direction it is made again along), and,
+    with ``plane``, its plane and the rotations it forbids (the contact primitive slides on it and does
+    not turn off it)."""
     k, s, _, _ = contact.contact_frame(rel, tool)
-    return ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k])
+    if not plane:
+        return ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k])
+    normal, locked = contact.plane_seen(rel, tool)
+    return ir.Maintained(rel.text, k, s * FORCE, -s * np.eye(3)[k], normal, locked)
 
 
 def maintained(cx: Lowering, sit, tool: Pose, *, hint: bool = False) -> tuple:
-    """MAINTENIR's contacts, seen from ``tool``."""
+    """MAINTENIR's contacts, seen from ``tool`` (SUPPRIMER-C's: it only makes them again)."""
     if sit is None:
         return ()
-    return tuple(kept_triple(rel, tool) for rel in cx.rels(sit, hint=hint))
+    return tuple(kept_triple(rel, tool, plane=False) for rel in cx.rels(sit, hint=hint))
 
 
 # == REALISER-C =====================================================================================
@@ -123,6 +128,7 @@ class Primitive:
     known: bool = True  # ``tool0`` is the model's pose (false: the last known one)
     rest: Pose | None = None  # the nominal motion from ``start`` to where TR1 leaves the mover (world)
     guards: tuple = ()  # GARDE's
+    normal: np.ndarray | None = None  # the contact's plane seen from ``start`` (with contacts to keep)
 
 
 def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, approach: bool) -> list:
@@ -168,8 +174,9 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
         rest = concat(approach_move.pose().inverse(), tr1.pose())  # the primitive's own: TR1 ∘ (TR1∘TR2)⁻¹
     else:
         start, rest = tool0, None
+    normal = contact.plane_seen(rel, tool0)[0] if kept_triples else None  # direct: ``start`` is ``tool0``
     out.append(primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
-                                            known, rest, garde)))
+                                            known, rest, garde, normal)))
     return out
 
 
@@ -257,7 +264,8 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
     threshold = FORCE if seek[k_axis] < 0 else -FORCE  # fcorf: > 0 moves against its axis
     # §4.3.2: twice the distance to the contact ("cette valeur est doublée"), that distance counted with
     # the world's INCERTITUDE: the fixture may be that much farther, and tilted
-    dis_max = 2.0 * (contact.travel(rel, p.tool0, start, seek) + cx.inc_mm)
+    sought = contact.seek_direction(seek, p.maintained, p.normal)  # slid on the kept contacts' planes
+    dis_max = 2.0 * (contact.travel(rel, p.tool0, start, sought) + cx.inc_mm)
     rotation_frame = contact.rotation_frame(rel, a_start, start)
     rot_axis = rot_point = angle = None
     if p.rotation is not None:
@@ -272,13 +280,13 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
         rest = motion.pose()
     normal = a_start.direction if rel.type in ("plane-point", "plane-line") else rel.b.direction
     assert normal is not None  # the plane's: a contact relates a plane (a face) with something
-    oblique = p.rotation is None and contact.oblique(start.R @ seek, normal)
+    oblique = p.rotation is None and contact.oblique(start.R @ sought, normal)
     solved = _update_model(cx, p, motion, rest, oblique)
     return ir.Contact(kind=contact.PRIMITIVE_KIND[rel.type], direction=seek, axis=k_axis, sensor=k_axis,
                       threshold=threshold, dis_max=dis_max, eps=EPS, irot=contact.irot(rel, a_start, start, k_axis),
                       rotation_frame=rotation_frame, rotation=rot_axis, rotation_point=rot_point,
                       moment_limit=MOMENT, maintained=p.maintained, suivant=ins.suivant is not None,
-                      guards=p.guards, mover=cx.mover_names(), solved=solved,
+                      guards=p.guards, normal=p.normal, mover=cx.mover_names(), solved=solved,
                       model_after=cx.model_after() if cx.model.tool is not None else None, **cx.kw(ins))
 
 
@@ -293,8 +301,10 @@ def _reached(cx: Lowering, ins, p: Primitive, rotation_frame: np.ndarray, rotati
         centre, dirs = start.apply(rot_point), []
     else:  # the seek is made before the turn (runtime/primitives.py): along the tool's direction then;
         # turning about the rotation frame carried by the seek composes to R (x − c) + c + t, t along it
-        R, centre, dirs = p.sol.motion.R, start.apply(rotation_frame), [start.R @ p.seek]
-    dirs = dirs + [R @ (start.R @ m.direction) for m in p.maintained]  # the kept contacts: after the turn
+        R, centre = p.sol.motion.R, start.apply(rotation_frame)
+        dirs = [start.R @ contact.seek_direction(p.seek, p.maintained, p.normal)]
+    # the kept contacts: after the turn, each along its direction slid on the other contacts' planes
+    dirs = dirs + [R @ (start.R @ d) for d in contact.remake_directions(p.maintained, p.normal)]
     reached = contact.reached(p.rels, R, centre, dirs)
     if reached is None:
         cx.diags.warning(codes.CONTACT_MOVE_MISSES_POSE,
