@@ -42,15 +42,15 @@ import numpy as np
 from .geometry import Pose, axis_angle_to_matrix, concat, reject, slid_moves
 from .nearest import Rows, quaternion
 from .solve import Geo, Motion, Rel, relation_residual
+from .tolerances import REACHED, SAME_DIRECTION, SAME_MM, UNDERFLOW, ZERO
 
 #: the thesis's contact values (§4.3.1 examples, §2.4.2), the IR's and the LM's (lm_dialect) alike
 FORCE = 15.0  # N: contact threshold
 EPS = 3.0  # N: margin on the threshold
 MOMENT = 0.05  # N·m: moments below this are "cancelled" (§2.4.2); 15 N 3 mm off the rotation centre
 SNAP_MAX_DEG = 10.0  # a SUIVANT translation this close to a tool axis may be sought along the axis
-ANGLE_EPS = 1e-12  # rad: a smaller rotation is none
+ANGLE_EPS = ZERO  # rad: a smaller rotation is none
 OBLIQUE_TAN = 0.1  # a sideways shift of a tenth of the normal uncertainty: 5.7° off the normal
-REACHED_TOL = 1e-7  # mm / rad: the motion must satisfy every relation to this
 
 
 def _rows(rel: Rel) -> tuple[np.ndarray, np.ndarray]:
@@ -99,7 +99,7 @@ def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions) -> M
     else:
         t = np.zeros(3)
     m = Motion(np.asarray(R, float), np.asarray(centre, float), t)
-    if all(res.distance <= REACHED_TOL * max(1.0, float(np.linalg.norm(t))) and res.angle <= REACHED_TOL
+    if all(res.distance <= REACHED * max(1.0, float(np.linalg.norm(t))) and res.angle <= REACHED
            for res in (relation_residual(rel, m) for rel in rels)):
         return m
     return None
@@ -108,7 +108,7 @@ def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions) -> M
 def oblique(seek_world: np.ndarray, normal_world: np.ndarray) -> bool:
     """Does the contact's outcome depend on where the fixed side really is (module docstring)?"""
     c = abs(float(np.dot(seek_world, normal_world))) / float(np.linalg.norm(seek_world) * np.linalg.norm(normal_world))
-    if c <= 1e-12:
+    if c <= ZERO:
         return True
     return math.sqrt(max(0.0, 1.0 - c * c)) / c > OBLIQUE_TAN
 
@@ -155,7 +155,7 @@ def plane_seen(rel: Rel, tool: Pose) -> tuple[np.ndarray, tuple]:
         line = rel.a.direction if rel.type == "line-plane" else rel.b.direction
         assert line is not None  # a line's
         c = np.cross(n, tool.R.T @ line)
-        if float(np.linalg.norm(c)) > 1e-9:
+        if float(np.linalg.norm(c)) > SAME_DIRECTION:
             return n, (c / np.linalg.norm(c),)
     return n, ()
 
@@ -194,7 +194,7 @@ def travel(rel: Rel, tool0: Pose, start: Pose, seek: np.ndarray) -> float:
         p_m, q_f, normal = a_start.point, rel.b.point, rel.b.direction
     assert normal is not None  # the plane's
     dn = float(np.dot(normal, seek_world))
-    return abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > 1e-9 else 0.0
+    return abs(float(np.dot(normal, q_f - p_m)) / dn) if abs(dn) > SAME_DIRECTION else 0.0
 
 
 def snapped(v: np.ndarray, travel: float, inc_mm: float, inc_deg: float) -> np.ndarray:
@@ -206,8 +206,8 @@ def snapped(v: np.ndarray, travel: float, inc_mm: float, inc_deg: float) -> np.n
     angle = math.acos(min(1.0, abs(float(v[k]))))
     if angle < ANGLE_EPS:
         return v
-    near = angle <= math.radians(inc_deg) + 1e-12 or \
-        (angle <= math.radians(SNAP_MAX_DEG) and travel * math.sin(angle) <= inc_mm + 1e-12)
+    near = angle <= math.radians(inc_deg) + ZERO or \
+        (angle <= math.radians(SNAP_MAX_DEG) and travel * math.sin(angle) <= inc_mm + SAME_MM)
     return np.sign(v[k]) * np.eye(3)[k] if near else v
 
 
@@ -277,7 +277,7 @@ def rotation_angle(rel: Rel, tool0: Pose, start: Pose, axis_tool, point_tool) ->
     p3, p4 = (float(A2 @ A2) - float(A1 @ A1)) / 2.0, float(A1 @ A2)
     candidates = [0.0, -math.pi / 2, math.pi / 2]
     coefficients = [p4 + 1j * p3, (p1 + 1j * p2) / 2.0, 0.0, (p1 - 1j * p2) / 2.0, p4 - 1j * p3]
-    if max(abs(p1), abs(p2), abs(p3), abs(p4)) > 1e-300:
+    if max(abs(p1), abs(p2), abs(p3), abs(p4)) > UNDERFLOW:
         for z in np.roots(coefficients):
             theta = math.atan2(z.imag, z.real)
             for _ in range(3):  # Newton on the derivative, to the last digits
@@ -292,4 +292,4 @@ def rotation_angle(rel: Rel, tool0: Pose, start: Pose, axis_tool, point_tool) ->
                 candidates.append(theta)
     scored = [(err(t), abs(t), t) for t in candidates]
     best = min(e for e, _, _ in scored)
-    return min((a, t) for e, a, t in scored if e <= best + 1e-9)[1]
+    return min((a, t) for e, a, t in scored if e <= best + SAME_MM)[1]

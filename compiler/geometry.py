@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .limits import MIN_DIRECTION
-from .tolerances import ZERO
+from .tolerances import SAME_DIRECTION, SAME_PLANE_COS, SLIDE_MIN, ZERO
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,9 +218,6 @@ def reject(v: np.ndarray, d: np.ndarray) -> np.ndarray:
     return v - np.dot(v, d) * d
 
 
-PARALLEL_COS = math.cos(math.radians(1.0))  # planes within 1° of each other are one plane to slide on
-
-
 def slide(direction: ArrayLike, normals: list[np.ndarray], own: ArrayLike | None = None) -> np.ndarray:
     """``direction`` (unit) made parallel to the planes of ``normals``, unit: a motion that keeps the
     distance to each of them. ``own``: the normal of the plane the motion seeks; a plane parallel to it is
@@ -229,14 +226,14 @@ def slide(direction: ArrayLike, normals: list[np.ndarray], own: ArrayLike | None
     d = np.asarray(direction, float)
     seeks = None if own is None else np.asarray(own, float)
     if seeks is not None:
-        normals = [v for v in normals if abs(float(np.dot(v, seeks))) < PARALLEL_COS]
+        normals = [v for v in normals if abs(float(np.dot(v, seeks))) < SAME_PLANE_COS]
     N = np.array([np.asarray(v, float) for v in normals]).reshape(-1, 3)
     if not len(N):
         return d
-    along = N.T @ (np.linalg.pinv(N @ N.T, rcond=1e-9) @ (N @ d))
+    along = N.T @ (np.linalg.pinv(N @ N.T, rcond=SAME_DIRECTION) @ (N @ d))
     s = d - along
     norm = float(np.linalg.norm(s))
-    if norm < 1e-6 or float(np.linalg.norm(along)) < 1e-12:
+    if norm < SLIDE_MIN or float(np.linalg.norm(along)) < ZERO:
         return d
     s = s / norm
     if seeks is not None and abs(float(np.dot(s, seeks))) < 0.5 * abs(float(np.dot(d, seeks))):

@@ -23,6 +23,8 @@ outside this module, :mod:`.limits` and the solver's numerics.
 
 from __future__ import annotations
 
+import math
+
 # -- zero tests --------------------------------------------------------------------------------------
 
 #: dimensionless (a unit vector's component, a sine, a cosine, an angle in radians, a speed fraction, a
@@ -87,6 +89,27 @@ REST_RAD_S = 1e-3
 
 #: mm: a penetration this shallow between two solids is a contact, not a collision (the static checks)
 TOUCH_MM = 0.2
+
+#: degrees or radians: two angles (a turn's total against its bound) this close are one
+SAME_ANGLE = 1e-9
+
+#: a polynomial whose coefficients are all below this in magnitude is the zero polynomial (no roots)
+UNDERFLOW = 1e-300
+
+# -- contact moves (compiler/contact.py, runtime/primitives.py) -----------------------------------------
+
+#: mm and rad (mm scaled by the motion's size): the model of a contact move satisfies every relation to this
+REACHED = 1e-7
+
+#: dimensionless: the cosine above which two planes (their normals) are one plane to slide on (1°)
+SAME_PLANE_COS = math.cos(math.radians(1.0))
+
+#: dimensionless: a unit motion slid on planes that keeps less than this of its length has nothing left
+SLIDE_MIN = 1e-6
+
+#: mm: a transform whose translation is shorter than this (half the LM's sixth decimal) and whose
+#: rotation is within SAME_POSE of none is written IDENTITE
+IDENTITY_MM = 5e-7
 
 # -- the solver (docs/solver.md, "Tolerances") ----------------------------------------------------------
 

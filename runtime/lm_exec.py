@@ -29,6 +29,7 @@ import numpy as np
 
 from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, concat
+from lmobj.compiler.limits import MIN_SPEED
 from lmobj.compiler.model import Model
 
 from . import lm_syntax as S
@@ -260,7 +261,7 @@ class LMRun:
 
     def s_speed(self, s: S.Speed) -> None:
         v = float(self.value(s.value))
-        if not 0.001 <= v <= 1.0:
+        if not MIN_SPEED <= v <= 1.0:
             raise self.fault(f"VITESSE({v:g}) is outside [0.001, 1]")
         self.speed = v
 

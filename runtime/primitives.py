@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from lmobj.compiler.geometry import Pose, axis_angle_to_matrix, slid_moves
+from lmobj.compiler.tolerances import SAME_ANGLE, SAME_DIRECTION, SAME_MM
 
 from .controller import passed
 
@@ -101,7 +102,7 @@ def seek(ctl, direction, sensor: int, threshold: float, eps: float, dis_max: flo
     travelled = 0.0
     w = ctl.wrench
     while not passed(w[sensor], threshold, eps):
-        if travelled >= dis_max - 1e-9:
+        if travelled >= dis_max - SAME_MM:
             raise ctl.contact_failure(f"no contact within dis-max {dis_max:.1f} mm along {_axis_text(direction)} of the tool "
                               f"frame ({what}: {'FxFyFzMxMyMz'[2 * sensor:2 * sensor + 2]} read {w[sensor]:.1f}, "
                               f"threshold {threshold:g} ± {eps:g})")
@@ -123,7 +124,7 @@ def remake(ctl, direction, sensor: int, threshold: float, eps: float, dis_max: f
 def _axis_text(d) -> str:
     d = np.asarray(d, float)
     i = int(np.argmax(np.abs(d)))
-    if abs(abs(d[i]) - 1.0) < 1e-9:
+    if abs(abs(d[i]) - 1.0) < SAME_DIRECTION:
         return ("+" if d[i] > 0 else "−") + "xyz"[i]
     return "(" + " ".join(f"{v:.3f}" for v in d) + ")"
 
@@ -137,7 +138,7 @@ def _turn(ctl, axis_tool: np.ndarray, point_tool: np.ndarray, degrees: float) ->
 
 def moment_about(w: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:
     """The moment of the reading about the axis through ``point`` (tool frame), N·m."""
-    m = w[3:] - np.cross(np.asarray(point, float) * 0.001, w[:3])
+    m = w[3:] - np.cross(np.asarray(point, float) / 1000.0, w[:3])
     return float(np.dot(m, axis))
 
 
@@ -173,7 +174,7 @@ def turn_axes(axes, locked) -> list[np.ndarray]:
     out: list[np.ndarray] = []
     if len(locked):  # an orthonormal basis of the forbidden rotations
         _, sv, vt = np.linalg.svd(locked)
-        out_of = list(vt[:int(np.sum(sv > 1e-9))])
+        out_of = list(vt[:int(np.sum(sv > SAME_DIRECTION))])
     else:
         out_of = []
     for a in axes:
@@ -232,9 +233,9 @@ def _imposed_rotation(ctl, spec: ContactSpec) -> float:
     total = 0.0
     limit = math.degrees(spec.dis_max)
     while not passed(ctl.wrench[spec.sensor], spec.threshold, spec.eps):
-        if total >= limit - 1e-9:
+        if total >= limit - SAME_ANGLE:
             raise ctl.contact_failure(f"no contact within {limit:.2f}° of rotation about {_axis_text(axis)} of the tool frame")
-        step = min(ROTATION_STEP_DEG, limit - total) if limit - total > 1e-9 else ROTATION_STEP_DEG
+        step = min(ROTATION_STEP_DEG, limit - total) if limit - total > SAME_ANGLE else ROTATION_STEP_DEG
         _turn(ctl, axis, point, step)
         total += step
     return round(total, 4)
@@ -262,7 +263,7 @@ def effort(ctl, direction, conditions, dis_max: float) -> dict:
     while True:
         if all(abs(ctl.wrench[s]) > abs(v) for s, v in conditions):
             return {"pushed_mm": round(travelled, 3)}
-        if travelled >= dis_max - 1e-9:
+        if travelled >= dis_max - SAME_MM:
             raise ctl.contact_failure(f"the force conditions were not met within {dis_max:.1f} mm along "
                               f"{_axis_text(direction)} of the tool frame")
         _translate(ctl, direction, STEP_MM)

@@ -22,6 +22,7 @@ import numpy as np
 
 from lmobj.compiler import ir
 from lmobj.compiler.geometry import Pose, pose_from_json, pose_to_json
+from lmobj.compiler.limits import MIN_DIRECTION
 from lmobj.compiler.source import SourceFile, Span
 
 FORMAT = "lmobj-ir/1"
@@ -273,7 +274,7 @@ class _Reader:
         """A unit vector (a plane's normal, a locked rotation): normalised; a zero one is an error."""
         a = self.vec(v)
         norm = float(np.linalg.norm(a))
-        if norm < 1e-9:
+        if norm <= MIN_DIRECTION:
             raise FormatError(f"{v!r} is not a direction (zero)")
         return a / norm
 

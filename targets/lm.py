@@ -32,6 +32,7 @@ from lmobj.compiler import ir
 from lmobj.compiler import lm_dialect as D
 from lmobj.compiler.diagnostics import Diagnostic, Severity
 from lmobj.compiler.geometry import Pose, concat, rotation_between
+from lmobj.compiler.tolerances import IDENTITY_MM, SAME_DIRECTION, SAME_MM, SAME_POSE, ZERO
 
 RAD = 180.0 / math.pi
 DECIMALS = 10  # as the IR JSON's (targets/ir.py)
@@ -58,7 +59,7 @@ def string(text: str) -> str:
 
 
 def _is_identity(p: Pose) -> bool:
-    return float(np.linalg.norm(p.t)) < 5e-7 and float(np.abs(p.R - np.eye(3)).max()) < 1e-9
+    return float(np.linalg.norm(p.t)) < IDENTITY_MM and float(np.abs(p.R - np.eye(3)).max()) < SAME_POSE
 
 
 class _Names:
@@ -92,9 +93,9 @@ def transform(p: Pose) -> str:
     s = float(np.linalg.norm(q[1:]))
     angle = 2.0 * math.atan2(s, q[0])
     parts = []
-    if d > 1e-9:
+    if d > SAME_MM:
         parts.append(f"TRANSLAT({vect(t / d)}, {num(d)})")
-    if angle > 1e-12:
+    if angle > ZERO:
         parts.append(f"ROT({vect(q[1:] / s)}, {num(angle * RAD)})")
     return " * ".join(parts) if parts else "IDENTITE"
 
@@ -348,7 +349,7 @@ class _Writer:
         self.settings(ir.SPEED_FINE, "CARTESIEN")
         direction = np.asarray(n.direction, float)
         k = int(np.argmax(np.abs(direction)))
-        aligned = abs(abs(float(direction[k])) - 1.0) < 1e-9
+        aligned = abs(abs(float(direction[k])) - 1.0) < SAME_DIRECTION
         if n.rotation is None and aligned and (direction[k] > 0) == (n.threshold > 0):
             raise _Refuse(f"a threshold of {n.threshold:g} seeks the contact the other way (docs/lm.md, the sign rule)")
         if n.moment_limit != D.MOMENT:

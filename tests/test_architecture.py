@@ -18,12 +18,12 @@ from conftest import ROOT
 COMMANDS = {"lmobj.compiler.cli", "lmobj.compiler.solve_command", "lmobj.runtime.cli", "lmobj.runtime.__main__"}
 
 #: what the runtime may import from the compiler: the IR, the world model, the situations (the solver only through them), the
-#: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, tolerances, convex pieces, spans,
+#: run-time model, the shared kinematics, the LM dialect, and the base modules (geometry, limits, tolerances, convex pieces, spans,
 #: diagnostics and their codes, names, files, what the commands share). Never a pass (parse, check, lower and its lowering/ modules, the static
 #: checks, the contact parameters): the IR carries what they decided.
 RUNTIME_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
     "ir", "world", "situations", "model", "arm", "kinematics", "robot", "lm_dialect", "geometry", "source",
-    "diagnostics", "codes", "names", "files", "command", "convex", "tolerances")}
+    "diagnostics", "codes", "names", "files", "command", "convex", "limits", "tolerances")}
 #: ... and these, only from these runtime modules: reading a ``.lmo`` compiles it (the command too, for its
 #: inputs); ``python -m lmobj.runtime``
 #: is the ``lmobj`` command
@@ -32,7 +32,8 @@ RUNTIME_EXCEPTIONS = {"lmobj.runtime.load": {"lmobj.compiler.pipeline"}, "lmobj.
 
 #: what a target may import from the compiler: the IR it writes or reads, what that IR is made of, and the
 #: diagnostics it reports (with their codes)
-TARGETS_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in ("ir", "geometry", "source", "diagnostics", "codes", "lm_dialect")}
+TARGETS_MAY_IMPORT = {f"lmobj.compiler.{m}" for m in (
+    "ir", "geometry", "limits", "tolerances", "source", "diagnostics", "codes", "lm_dialect")}
 
 
 def package_folders(root: Path = ROOT) -> dict[str, Path]:
