@@ -25,6 +25,21 @@ def _reached_from(monkeypatch) -> list:
     return starts
 
 
+def _spent_by_start(monkeypatch) -> list:
+    """(evaluations, squared rows at its end) of each start the local solve's Gauss–Newton walks, in order."""
+    spent: list = []
+    reach = N._Local.reach
+
+    def counting(self, q, v, iterations=60):
+        before = self.rows.evals
+        out = reach(self, q, v, iterations)
+        spent.append((self.rows.evals - before, out[2].g2))
+        return out
+
+    monkeypatch.setattr(N._Local, "reach", counting)
+    return spent
+
+
 def _same(p, q) -> bool:
     return max(abs(a - b) for a, b in zip(p, q)) <= 1e-14 or max(abs(a + b) for a, b in zip(p, q)) <= 1e-14
 
@@ -78,16 +93,7 @@ def test_a_start_that_stalls_far_from_every_solution_is_given_up(monkeypatch):
     stops once ten steps have taken less than 1 % off (42). Shorter patience gives up trajectories that
     cross a plateau of five steps and then converge (benchmark situations 206 and 285)."""
     rels = _benchmark_situation(646)
-    spent = []
-    reach = N._Local.reach
-
-    def counting(self, q, v, iterations=60):
-        before = self.rows.evals
-        out = reach(self, q, v, iterations)
-        spent.append((self.rows.evals - before, out[2].g2))
-        return out
-
-    monkeypatch.setattr(N._Local, "reach", counting)
+    spent = _spent_by_start(monkeypatch)
     sol = solve(rels)
     assert sol.ok
     evals, g2 = spent[0]
@@ -99,16 +105,7 @@ def test_a_start_that_comes_where_an_earlier_one_stalled_is_given_up(monkeypatch
     squared rows of 2.8e3 mm², each walked there to the end (28, 27, 20 and 19 evaluations); the later
     ones stop on coming within 0.01 rad and 0.01 L of where the first one stalled (17, 8, 8)."""
     rels = _benchmark_situation(576)
-    spent = []
-    reach = N._Local.reach
-
-    def counting(self, q, v, iterations=60):
-        before = self.rows.evals
-        out = reach(self, q, v, iterations)
-        spent.append((self.rows.evals - before, out[2].g2))
-        return out
-
-    monkeypatch.setattr(N._Local, "reach", counting)
+    spent = _spent_by_start(monkeypatch)
     assert solve(rels).ok
     stalled = [e for e, g2 in spent if g2 > 1e3]
     assert len(stalled) == 4 and sum(stalled[1:]) <= 40, spent
