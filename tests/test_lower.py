@@ -337,6 +337,37 @@ WORLD = """(ROBOT pince (OUTIL r-robot) (CONFIG-INITIALE (0 30 100 0 50 0)))  ; 
 """
 
 
+def test_contact_after_a_guarded_move_covers_the_whole_guarded_move(tmp_path):
+    """A guard stops its move wherever its contact is made: the contact sought next may start anywhere
+    on the guarded move, and its range covers the farthest (thesis §4.3.2: twice the distance, counted
+    with the INCERTITUDE)."""
+    program = """(SAISIR (r-robot SUR r-prise))
+(REALISER-S (r-robot (TRANSLAT (0 0 -1) 30)))
+(REALISER-S (r-robot (TRANSLAT (0 0 1) 25)) (GARDE (face-F1 SUR dessus)))
+(REALISER-C (face-F1 SUR dessus))
+"""
+    path = write(tmp_path, WORLD, program)
+    result = compile_program(path, target="ir")
+    # W952: a search over the whole guarded move is long for the world's INCERTITUDE (the help says how
+    # to make it short)
+    assert [(d.code, d.span.line) for d in result.diagnostics] == [("W006", 4), ("W952", 4)]
+    assert "guard" in result.diagnostics[0].message
+    contact = json.loads(result.output)["instructions"][-1]
+    assert contact["node"] == "Contact" and contact["direction"] == [0.0, 0.0, 1.0]
+    # lifted 30 mm, guarded 25 mm down: F1 is 5 mm above the table at the guarded move's end, 30 mm at its
+    # start (before: 2 × (5 + 1) mm, from the end alone)
+    assert contact["dis_max"] == pytest.approx(2 * (30.0 + 1.0))
+    # an instruction that does not move the robot leaves it where the guard stopped it (a relative move
+    # from there is not counted, as after a loop: docs/diagnostics.md, W006); a move to a pose the
+    # program knows ends it: the contact is then made from an approach, 2 × INCERTITUDE away
+    for between, dis_max in (("(I = 1)", 2 * (30.0 + 1.0)),
+                             ("(REALISER-S (r-robot (TRANSLAT (0 0 1) 1)))", 2 * (30.0 + 1.0)),
+                             ("(REALISER-S (0 30 100 0 50 0))", 2 * (2.0 + 1.0))):
+        later = write(tmp_path, WORLD, program.replace("(REALISER-C", between + "\n(REALISER-C"))
+        contact = json.loads(compile_program(later, target="ir").output)["instructions"][-1]
+        assert contact["dis_max"] == pytest.approx(dis_max), between
+
+
 def test_under_constrained_after_a_loop_is_a_run_time_solve(tmp_path):
     path = write(tmp_path, WORLD, UNDER)
     ir = ir_of(path)

@@ -16,12 +16,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import ast, codes, contact, ir
+from ..arm import CART_STEP_DEG, CART_STEP_MM, pose_steps, slerp_poses
 from ..diagnostics import Label
 from ..geometry import Pose, axis_angle_to_matrix, concat, normalize
 from ..solve import Motion, Rel, Solution, relation_residual, solve
 from ..world import Feature
 from .context import EPS, FORCE, MOMENT, SPEED_APPROACH, Lowering, Unknown
 from .values import axis_parts, check_constant, in_tool
+
+
+#: the most poses sampled on each line of a guarded move, to bound a contact's range after it
+PATH_SAMPLES = 64
 
 
 # == GARDE and MAINTENIR: which sensor axis watches a contact, with which signed threshold ==========
@@ -129,6 +134,7 @@ class Primitive:
     rest: Pose | None = None  # the nominal motion from ``start`` to where TR1 leaves the mover (world)
     guards: tuple = ()  # GARDE's
     normal: np.ndarray | None = None  # the contact's plane seen from ``start`` (with contacts to keep)
+    path: tuple = ()  # the guarded move the primitive may start anywhere on (its poses: start, VIA, end)
 
 
 def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, approach: bool) -> list:
@@ -140,6 +146,7 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     if found is None:
         return []
     rels, kept, tool0, known = found
+    path = cx.guarded_path() if approach and not known else ()
     sol = solve(rels + kept)  # TR1: the contact situation with the contacts kept (the model's update)
     if not sol.ok:
         if kept and solve(rels).ok:
@@ -176,7 +183,7 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
         start, rest = tool0, None
     normal = contact.plane_seen(rel, tool0)[0] if kept_triples else None  # direct: ``start`` is ``tool0``
     out.append(primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
-                                            known, rest, garde, normal)))
+                                            known, rest, garde, normal, path)))
     return out
 
 
@@ -205,7 +212,15 @@ def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *,
                                 "of a model saved by another session)")
             cx.model.forget_mover()
             return None
-        if approach:
+        if approach and cx.guarded_path():
+            cx.diags.warning(codes.CONTACT_FROM_LAST_POSE,
+                             "the mover's pose is known only at run time here, wherever the guard of the "
+                             "move before stopped it: the contact's parameters are computed from that move's "
+                             "target, its range covers the whole guarded move, and the contact is sought from "
+                             "where the robot is, with no approach move", ins.span,
+                             help="precede the REALISER-C with a REALISER-S that fixes the pose, or test "
+                                  "(GARDE-ACTIVE) first")
+        elif approach:
             cx.diags.warning(codes.CONTACT_FROM_LAST_POSE,
                              "the mover's pose is known only at run time here: the contact's "
                              "parameters are computed from its last known pose, and the contact is sought from "
@@ -265,7 +280,8 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
     # §4.3.2: twice the distance to the contact ("cette valeur est doublée"), that distance counted with
     # the world's INCERTITUDE: the fixture may be that much farther, and tilted
     sought = contact.seek_direction(seek, p.maintained, p.normal)  # slid on the kept contacts' planes
-    dis_max = 2.0 * (contact.travel(rel, p.tool0, start, sought) + cx.inc_mm)
+    starts = _starts(start, p.path)  # where the primitive may start: after a guard, anywhere on its move
+    dis_max = 2.0 * (max(contact.travel(rel, p.tool0, s, sought) for s in starts) + cx.inc_mm)
     rotation_frame = contact.rotation_frame(rel, a_start, start)
     rot_axis = rot_point = angle = None
     if p.rotation is not None:
@@ -273,7 +289,8 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
         angle = contact.rotation_angle(rel, p.tool0, start, rot_axis, rot_point)
         if angle < 0:  # orient the axis so that the contact is made turning positively about it
             rot_axis, angle = -rot_axis, -angle
-        dis_max = 2.0 * (angle + math.radians(cx.inc_deg))
+        farthest = max(abs(contact.rotation_angle(rel, p.tool0, s, rot_axis, rot_point)) for s in starts)
+        dis_max = 2.0 * (farthest + math.radians(cx.inc_deg))
     motion, rest = p.sol.motion, p.rest  # with an approach, the primitive comes back to TR1 (module contact)
     if rest is None:
         motion = _reached(cx, ins, p, rotation_frame, (rot_axis, rot_point, angle))
@@ -288,6 +305,17 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
                       moment_limit=MOMENT, maintained=p.maintained, suivant=ins.suivant is not None,
                       guards=p.guards, normal=p.normal, mover=cx.mover_names(), solved=solved,
                       model_after=cx.model_after() if cx.model.tool is not None else None, **cx.kw(ins))
+
+
+def _starts(start: Pose, path: tuple) -> list[Pose]:
+    """``start`` and, after a guarded move (``path``: its poses), the poses it passes through, sampled
+    on the straight lines between them every ``CART_STEP_MM`` / ``CART_STEP_DEG`` (at most
+    ``PATH_SAMPLES`` a line: the distance to a plane is affine along a line, its direction turning
+    smoothly with the tool): the guard may stop the mover at any of them."""
+    out = [start]
+    for a, b in zip(path, path[1:]):
+        out += [a] + list(slerp_poses(a, b, min(PATH_SAMPLES, pose_steps(a, b, CART_STEP_MM, CART_STEP_DEG))))
+    return out
 
 
 def _reached(cx: Lowering, ins, p: Primitive, rotation_frame: np.ndarray, rotation: tuple) -> Motion:

@@ -79,6 +79,9 @@ class Lowering:
         tool0 = tool_pose(self.robot, self.q0)
         self.model = Model(self.tool_key, names, {s.path[0]: s.pose for s in self.solids}, tool0)
         self.hint = tool0  # the last known tool pose, to solve from when the pose is unknown
+        # after a guarded move, the poses it passes through (start, VIA, end): the guard may have stopped
+        # the mover anywhere on it. Valid while ``hint`` is that move's end (the same object)
+        self.guarded: tuple[Pose, tuple[Pose, ...]] | None = None
         self.silent = False  # inside the silent runs of a loop body (its fixpoint)
         self.silent_loops: dict = {}  # (loop, model, hint) -> (model, hint) after a silent run of a loop
         self.start = ((self.tool_name, tool0, False),) + tuple((s.name, s.pose, s.is_fixed) for s in self.solids)
@@ -105,6 +108,13 @@ class Lowering:
         yield self.tool_key, self.tool_name
         for s in self.solids:
             yield s.path[0], s.name
+
+    def guarded_path(self) -> tuple[Pose, ...]:
+        """The poses of the guarded move the mover may have stopped on (its start, VIA, end): () unless
+        the mover's pose is unknown because a guard may have stopped it, with no move since."""
+        if self.guarded is None or self.model.tool is not None or self.guarded[0] is not self.hint:
+            return ()
+        return self.guarded[1]
 
     def block(self, instructions) -> list:
         out: list = []

@@ -23,11 +23,15 @@ from .values import transform
 
 
 def lower_realiser_s(cx: Lowering, ins: ast.RealiserS) -> list:
+    before = cx.model.tool
     out = reach(cx, ins.situation, ins, speed=SPEED_TRANSFER, mode="LIBRE", via=ins.via, garde=ins.garde)
     if ins.garde is not None and out and cx.model.tool is not None:
         # a guard stops the move wherever its contact is made: after it the mover's pose is known
-        # only at run time (what follows solves from the target, and lowers to absolute targets)
+        # only at run time (what follows solves from the target, and lowers to absolute targets); it
+        # is somewhere on the guarded move (a contact sought next covers all of it)
         cx.hint = cx.model.tool
+        if before is not None:
+            cx.guarded = (cx.hint, (before,) + tuple(getattr(out[-1], "via", ())) + (cx.hint,))
         cx.model.forget_mover()
         out[-1] = replace(out[-1], model_after=None)
     return out
