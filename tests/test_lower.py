@@ -337,6 +337,25 @@ WORLD = """(ROBOT pince (OUTIL r-robot) (CONFIG-INITIALE (0 30 100 0 50 0)))  ; 
 """
 
 
+@pytest.mark.parametrize("move", ["(REALISER-S (r-robot (TRANSLAT (0 0 -1) 10)))",
+                                  "(CORRIGER (face-F1 SUR dessus) (SUIVANT (0 0 -1)) (AMPLITUDE 10))"])
+def test_a_relative_move_after_a_loop_moves_the_last_known_pose(tmp_path, move):
+    """A move written in the tool frame goes the same way from wherever the tool is: after a loop it
+    moves the last known pose, which the contact's parameters are computed from (before, a 10 mm lift
+    after the loop was not counted, and the contact's range fell 20 mm short)."""
+    program = f"""(SAISIR (r-robot SUR r-prise))
+(REALISER-S (r-robot (TRANSLAT (0 0 -1) 5)))
+(TANTQUE (Fz < 1) FAIRE (CORRIGER (face-F1 SUR dessus) (SUIVANT (0 0 1)) (AMPLITUDE 1)))
+{move}
+(REALISER-C (face-F1 SUR dessus))
+"""
+    result = compile_program(write(tmp_path, WORLD, program), target="ir")
+    assert [d.code for d in result.diagnostics] == ["W006", "W952"]  # 30 mm: a long search (W952)
+    contact = json.loads(result.output)["instructions"][-1]
+    # F1 4 mm above the table after the loop (test above), lifted 10 mm
+    assert contact["direction"] == [0.0, 0.0, 1.0] and contact["dis_max"] == pytest.approx(2 * (14.0 + 1.0))
+
+
 def test_contact_after_a_guarded_move_covers_the_whole_guarded_move(tmp_path):
     """A guard stops its move wherever its contact is made: the contact sought next may start anywhere
     on the guarded move, and its range covers the farthest (thesis §4.3.2: twice the distance, counted
@@ -357,11 +376,11 @@ def test_contact_after_a_guarded_move_covers_the_whole_guarded_move(tmp_path):
     # lifted 30 mm, guarded 25 mm down: F1 is 5 mm above the table at the guarded move's end, 30 mm at its
     # start (before: 2 × (5 + 1) mm, from the end alone)
     assert contact["dis_max"] == pytest.approx(2 * (30.0 + 1.0))
-    # an instruction that does not move the robot leaves it where the guard stopped it (a relative move
-    # from there is not counted, as after a loop: docs/diagnostics.md, W006); a move to a pose the
-    # program knows ends it: the contact is then made from an approach, 2 × INCERTITUDE away
+    # an instruction that does not move the robot leaves it where the guard stopped it; a relative move
+    # moves the whole guarded move with it (1 mm down: 29 mm at its start); a move to a pose the program
+    # knows ends it: the contact is then made from an approach, 2 × INCERTITUDE away
     for between, dis_max in (("(I = 1)", 2 * (30.0 + 1.0)),
-                             ("(REALISER-S (r-robot (TRANSLAT (0 0 1) 1)))", 2 * (30.0 + 1.0)),
+                             ("(REALISER-S (r-robot (TRANSLAT (0 0 1) 1)))", 2 * (29.0 + 1.0)),
                              ("(REALISER-S (0 30 100 0 50 0))", 2 * (2.0 + 1.0))):
         later = write(tmp_path, WORLD, program.replace("(REALISER-C", between + "\n(REALISER-C"))
         contact = json.loads(compile_program(later, target="ir").output)["instructions"][-1]

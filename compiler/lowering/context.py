@@ -116,6 +116,16 @@ class Lowering:
             return ()
         return self.guarded[1]
 
+    def shift_hint(self, motion: Pose) -> None:
+        """A relative move made while the mover's pose is unknown (``motion``: its world motion from the
+        last known pose): written in the tool frame, it goes the same way from wherever the tool is, so
+        the last known pose, and a guarded move the mover may have stopped on, move with it."""
+        relative = concat(concat(self.hint, motion), self.hint.inverse())  # in the tool frame
+        path = self.guarded_path()
+        self.hint = concat(self.hint, motion)
+        if path:
+            self.guarded = (self.hint, tuple(concat(relative, p) for p in path))
+
     def block(self, instructions) -> list:
         out: list = []
         for ins in instructions:

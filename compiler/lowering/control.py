@@ -30,8 +30,10 @@ def lower_tant_que(cx: Lowering, ins: ast.TantQue) -> list:
             known = cx.silent_loops[key] = (entry.join(cx.model), cx.hint)
         cx.model, cx.hint = known[0].copy(), known[1]
         return []
+    head = cx.hint, cx.guarded  # each run of the body starts from the loop head's last known pose
     for _ in range(FIXPOINT_RUNS):
         cx.model = entry.copy()
+        cx.hint, cx.guarded = head
         with cx.quiet():
             cx.block(ins.body)
         joined = entry.join(cx.model)
@@ -39,6 +41,7 @@ def lower_tant_que(cx: Lowering, ins: ast.TantQue) -> list:
             break
         entry = joined
     cx.model = entry.copy()
+    cx.hint, cx.guarded = head
     body = cx.block(ins.body)
     cx.model = entry.join(cx.model)
     _after_loop(cx, ins.condition)
@@ -71,8 +74,10 @@ def lower_cond(cx: Lowering, ins: ast.Cond) -> list:
     clauses = []
     result: Model | None = None
     exhaustive = False
+    head = cx.hint, cx.guarded
     for clause in ins.clauses:
         cx.model = start.copy()
+        cx.hint, cx.guarded = head  # each clause from the last known pose before the COND
         body = cx.block(clause.body)
         result = cx.model if result is None else result.join(cx.model)
         exhaustive = clause.test is None or isinstance(clause.test, ast.TrueLit)

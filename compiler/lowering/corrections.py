@@ -32,6 +32,9 @@ def lower_corriger(cx: Lowering, ins: ast.Corriger) -> list:
     sit = cx.situation(ins.situation)
     fixed = sorted(cx.fixed_keys(sit))
     if motion is None:
+        nominal = _motion(cx.hint, direction, amplitude, where, rotation) if tool is None else None
+        if nominal is not None:  # a constant move from a pose known only at run time: its nominal outcome
+            cx.shift_hint(nominal)
         cx.model.forget_mover()
     else:
         cx.model.move(motion)

@@ -237,6 +237,10 @@ def _frame_transform(cx: Lowering, sit: ast.FrameTransform, kw, speed, mode, gar
     frame_in_tool = _frame_in_tool(cx, frame)
     tool = cx.model.tool
     motion = _frame_motion(cx, sit, tool)
+    if motion is None and tool is None:  # from a pose known only at run time: its nominal outcome
+        nominal = _frame_motion(cx, sit, cx.hint)
+        if nominal is not None:
+            cx.shift_hint(nominal)
     view = concat(tool, motion) if tool is not None and motion is not None else cx.hint
     guards = garde_guards(cx, garde_sit, view) if garde_sit is not None else ()
     cx.model.move(motion)
