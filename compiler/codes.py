@@ -101,6 +101,7 @@ CONSTANT_NEEDED = "E904"
 SEVERAL_CORRECTED_SOLIDS = "E905"
 LM_CANNOT_EXPRESS_MOTION = "E906"
 INCOMPATIBLE_CONTACT = "E907"
+KEPT_CONTACT_NOT_MADE = "E908"
 
 # E95x: static checks of the lowered IR before running (compiler/static_checks.py): reach, transfers
 # through FIXE solids, where contacts are made, the robot's start.
@@ -108,6 +109,7 @@ UNREACHABLE = "E951"
 TRANSFER_THROUGH_FIXED = "E952"
 CONTACT_OFF_FACE = "E953"
 ROBOT_STARTS_INSIDE = "E954"
+CONTACT_SOUGHT_AWAY = "E955"
 
 # Wxxx: warnings, which do not change the exit status (W95x: from the static checks).
 VECTOR_NORMALISED = "W001"
@@ -214,11 +216,13 @@ REGISTRY: dict[str, str] = {
     SEVERAL_CORRECTED_SOLIDS: "a target depends on several corrected solids",
     LM_CANNOT_EXPRESS_MOTION: "the LM target cannot express this motion",
     INCOMPATIBLE_CONTACT: "a contact incompatible with a kept one",
+    KEPT_CONTACT_NOT_MADE: "a kept contact that is not made",
     # E95x
     UNREACHABLE: "tool target out of the robot's reach",
     TRANSFER_THROUGH_FIXED: "transfer through a fixed solid",
     CONTACT_OFF_FACE: "contact made off the bounded face",
     ROBOT_STARTS_INSIDE: "the robot starts inside a fixed solid",
+    CONTACT_SOUGHT_AWAY: "a contact sought along a direction that never meets it",
     # Wxxx
     VECTOR_NORMALISED: "vector normalised",
     SITUATION_VALUE_UNUSED: "value of VRF-SITUATION unused",

@@ -53,6 +53,7 @@ from .world import Kind, World
 SWEEP_STEP_MM = 1.0  # mm: the largest travel of the moving geometry between two samples of a sweep
 MAX_SAMPLES = 5000  # samples of one move at most
 DIRECTION_MIN_DEG = 10.0  # a contact sought closer than this to its plane: W951
+PARALLEL_DEG = 0.05  # ... closer than this: along it (it never meets it, E955, unless it starts on it)
 DISMAX_FACTOR = 20.0  # dis-max above this many INCERTITUDE: W952
 DISMAX_MIN_MM, DISMAX_MIN_DEG = 10.0, 10.0  # ... and above these
 
@@ -430,8 +431,9 @@ class _Checker:
                     codes.LARGE_DIS_MAX,
                     f"dis-max {n.dis_max:.1f} mm is implausibly large for the world's INCERTITUDE of "
                     f"{self.inc_mm:g} mm", n.span,
-                    notes=[f"the contact is sought over {n.dis_max:.1f} mm, twice the nominal travel to it (the "
-                           f"bound is {DISMAX_FACTOR:g} × INCERTITUDE, at least {DISMAX_MIN_MM:g} mm)"],
+                    notes=[f"the contact is sought over {n.dis_max:.1f} mm, twice the nominal travel to it plus "
+                           f"the INCERTITUDE (the bound is {DISMAX_FACTOR:g} × INCERTITUDE, at least "
+                           f"{DISMAX_MIN_MM:g} mm)"],
                     help="bring the mover within a few INCERTITUDE of the contact first (a REALISER-S to an "
                          "approach pose), or seek it along the plane's normal")
         ins = self.instructions.get((n.span.start, n.span.end)) if n.span is not None else None
@@ -490,8 +492,10 @@ class _Checker:
         assert st.tool is not None  # the caller checks it
         seek = st.tool.rotate(np.asarray(n.direction, float))
         angle = math.degrees(math.asin(min(1.0, abs(float(np.dot(normal, seek))))))
+        if self._never_meets(n, st, rel, plane, moving if plane is fixed else fixed, normal, seek, angle):
+            return
         if angle < DIRECTION_MIN_DEG:
-            if angle < 0.05:
+            if angle < PARALLEL_DEG:
                 how = f"parallel to the plane of `{plane.name}`"
                 note = f"along {_where(seek, 3)} (world): moving along its plane, the mover never meets it"
             else:
@@ -503,6 +507,31 @@ class _Checker:
                 notes=[f"{note} (dis-max {n.dis_max:.1f} mm)"],
                 help=f"seek the contact within {90 - DIRECTION_MIN_DEG:g}° of the plane's normal (SUIVANT along it, "
                      "or no SUIVANT: the tool axis nearest to the normal)")
+
+    def _never_meets(self, n: ir.Contact, st: _State, rel, plane, other, normal: np.ndarray, seek: np.ndarray,
+                     angle: float) -> bool:
+        """E955 when the mover, farther than INCERTITUDE from the contact's plane where the primitive
+        starts, moves away from it or along it: the search can only fail (no contact within dis-max)."""
+        pose, other_pose = self._pose(plane, st, None), self._pose(other, st, None)
+        if pose is None or other_pose is None:
+            return False
+        gap = float(np.dot(normal, other_pose.apply(_middle(other)[0]) - pose.apply(plane.point)))
+        rate = float(np.dot(normal, seek)) * (1.0 if plane.solid is None or plane.solid.name not in n.mover else -1.0)
+        if abs(gap) <= self.inc_mm + SAME_MM:
+            return False
+        if angle < PARALLEL_DEG:
+            how = "parallel to"
+        elif gap * rate > 0:
+            how = "away from"
+        else:
+            return False
+        self.diags.error(
+            codes.CONTACT_SOUGHT_AWAY, f"the contact {rel.span.text} is sought along a direction {how} its plane",
+            n.span, notes=[f"the mover starts {abs(gap):.1f} mm from the plane of `{plane.name}` and moves along "
+                           f"{_where(seek, 3)} (world): it never meets it"],
+            help="seek the contact towards its plane (SUIVANT: a direction in the tool frame), or bring the "
+                 "mover to it first")
+        return True
 
     def _landing(self, n: ir.Contact, st: _State, after: dict, rel, moving, fixed) -> None:
         face, other = (fixed, moving) if fixed.kind == Kind.FACE else (moving, fixed)

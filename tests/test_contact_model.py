@@ -102,6 +102,25 @@ def test_a_contact_the_kept_ones_forbid_is_an_error(tmp_path):
     assert d.code == "E907" and d.span.line == 6 and [lab.span.text for lab in d.labels] == ["(face-F1 SUR face-B1)"]
 
 
+def test_keeping_a_contact_that_is_not_made_is_an_error(tmp_path):
+    """MAINTENIR keeps contacts already made (thesis §4.3.2): keeping F1 on the floor while the cube is
+    still 110 mm above it cannot be done (before, it compiled, and the run stopped: no contact)."""
+    path = tmp_path / "p.lmo"
+    shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
+    path.write_text('(INIT-GEO "annexe-a.lmw")\n'
+                    "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
+                    "(REALISER-S (r-robot SUR r1))\n"
+                    "(REALISER-C (face-F2 SUR face-B2) (MAINTENIR (face-F1 SUR face-B1)))\n", encoding="utf-8")
+    r = compile_program(path, target="ir")
+    (d,) = [d for d in r.diagnostics if d.is_error]
+    assert d.code == "E908" and d.span.line == 5 and d.span.text == "(face-F1 SUR face-B1)"
+    assert "not made" in d.message and r.output is None
+    # made first, it may be kept
+    path.write_text(path.read_text(encoding="utf-8").replace(
+        "(REALISER-C (face-F2", "(REALISER-C (face-F1 SUR face-B1))\n(REALISER-C (face-F2"), encoding="utf-8")
+    assert not [d for d in compile_program(path, target="ir").diagnostics if d.is_error]
+
+
 def test_the_prism_seats_in_simulation_as_the_model_says(tmp_path):
     from lmobj.compiler.geometry import Pose
     from lmobj.runtime.executor import Options

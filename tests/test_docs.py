@@ -71,7 +71,8 @@ def test_bad_and_fixed_examples(code, tmp_path):
 
 
 #: codes of the lower pass, the static checks and the targets: their examples are compiled, not only checked
-LOWERING = {"E507", "E508", "E509", "E901", "E903", "E904", "E905", "E907", "W006", "W007", "E951", "E952", "E953", "W951", "W952"}
+LOWERING = {"E507", "E508", "E509", "E901", "E903", "E904", "E905", "E907", "E908", "W006", "W007", "E951", "E952",
+            "E953", "E955", "W951", "W952"}
 LISP = re.compile(r"```lisp\n(.*?)```", re.S)
 
 

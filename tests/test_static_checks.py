@@ -17,7 +17,7 @@ from lmobj.compiler.geometry import Pose, axis_angle_to_matrix
 from lmobj.compiler.pipeline import compile_program
 from lmobj.compiler.static_checks import clamped_spline, polygon_distance
 
-STATIC = {"E951", "E952", "E953", "W951", "W952"}
+STATIC = {"E951", "E952", "E953", "E955", "W951", "W952"}
 
 #: a table, a 40 mm cube on it, a FIXE wall 100 mm beyond the cube in +x and a FIXE plate with a small top
 WORLD = """
@@ -323,6 +323,25 @@ def test_a_seek_direction_near_the_plane_is_a_warning(tmp_path):
     assert "5.0° from the plane of `face-mur`" in w951.message
     r = compile_(tmp_path, prefix + sideways.format(1, 0))
     assert codes(r) == []
+
+
+def test_a_seek_direction_that_never_meets_the_contact_is_an_error(tmp_path):
+    """From 5 mm before the wall, keeping the cube on the table (no approach: the primitive starts there):
+    along −x the cube moves away from the wall, along y beside it; neither ever meets it (before, both
+    compiled, and the model put the cube on the wall)."""
+    prefix = ("(SAISIR (r-robot SUR r-prise))\n(REALISER-S (r-robot (TRANSLAT (0 0 -1) 20)))\n"
+              "(REALISER-S (r-robot (TRANSLAT (1 0 0) 105)))\n(REALISER-S (r-robot (TRANSLAT (0 0 1) 20)))\n")
+    push = "(REALISER-C (cote SUR face-mur) (SUIVANT ({})) (MAINTENIR (dessous SUR dessus)))\n"
+    for direction, what in (("-1 0 0", "away from"), ("0 1 0", "parallel to")):
+        r = compile_(tmp_path, prefix + push.format(direction))
+        assert codes(r) == [("E955", 6)], direction
+        d = next(d for d in r.diagnostics if d.code == "E955")
+        assert what in d.message and d.span.text.startswith("(REALISER-C"), d.message
+        assert "5.0 mm" in " ".join(d.notes), d.notes
+    assert codes(compile_(tmp_path, prefix + push.format("1 0 0"))) == []
+    # within the INCERTITUDE of the plane, any direction may meet it
+    touching = prefix.replace("105", "109.5")
+    assert "E955" not in [c for c, _ in codes(compile_(tmp_path, touching + push.format("0 1 0")))]
 
 
 def test_a_long_search_is_a_warning(tmp_path):

@@ -18,8 +18,10 @@ import numpy as np
 from .. import ast, codes, contact, ir
 from ..arm import CART_STEP_DEG, CART_STEP_MM, pose_steps, slerp_poses
 from ..diagnostics import Label
+from ..source import Span
 from ..geometry import Pose, axis_angle_to_matrix, concat, normalize
 from ..solve import Motion, Rel, Solution, relation_residual, solve
+from ..tolerances import SAME_MM, SMALL_ROTATION_RAD
 from ..world import Feature
 from .context import EPS, FORCE, MOMENT, SPEED_APPROACH, Lowering, Unknown
 from .values import axis_parts, check_constant, in_tool
@@ -146,6 +148,8 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     if found is None:
         return []
     rels, kept, tool0, known = found
+    if approach and known and not _kept_made(cx, kept):
+        return []
     path = cx.guarded_path() if approach and not known else ()
     sol = solve(rels + kept)  # TR1: the contact situation with the contacts kept (the model's update)
     if not sol.ok:
@@ -236,6 +240,26 @@ def _contact_rels(cx: Lowering, contact_sit, keep, before: list, *,
     rels = cx.rels(contact_sit, hint=hint)
     kept = (cx.rels(keep, hint=hint) if keep is not None else []) + [rels[i] for i in before]
     return rels, kept
+
+
+def _kept_made(cx: Lowering, kept: list[Rel]) -> bool:
+    """MAINTENIR keeps contacts already made (thesis §4.3.2: the robot keeps them while it makes the new
+    one): each must hold where the instruction starts, within the world's INCERTITUDE (E908 otherwise)."""
+    loose = []
+    for r in kept:
+        res = relation_residual(r)
+        if res.distance > cx.inc_mm + SAME_MM or res.angle > math.radians(cx.inc_deg) + SMALL_ROTATION_RAD:
+            loose.append((r, res))
+    if not loose:
+        return True
+    first, others = loose[0][0], loose[1:]
+    span = first.span if isinstance(first.span, Span) else None  # a relation from the source has its span
+    cx.diags.error(codes.KEPT_CONTACT_NOT_MADE, f"MAINTENIR keeps {first.text}, which is not made here", span,
+                   labels=[Label(r.span, "not made either") for r, _ in others if isinstance(r.span, Span)],
+                   notes=[f"{r.text} is off by {x.distance:.1f} mm and {math.degrees(x.angle):.1f}° where the "
+                          f"instruction starts (INCERTITUDE: {cx.inc_mm:g} mm, {cx.inc_deg:g}°)" for r, x in loose],
+                   help="make the contact first (a REALISER-C), then keep it")
+    return False
 
 
 def _incompatible(cx: Lowering, ins, rels: list, kept: list) -> None:
