@@ -119,6 +119,7 @@ FOREIGN_MODEL_FILE = "W004"
 MESH_NOT_FOUND = "W005"
 CONTACT_FROM_LAST_POSE = "W006"
 CONTACT_MOVE_MISSES_POSE = "W007"
+CONTACTS_WITHIN_UNCERTAINTY = "W008"
 CONTACT_NEARLY_PARALLEL = "W951"
 LARGE_DIS_MAX = "W952"
 
@@ -231,6 +232,7 @@ REGISTRY: dict[str, str] = {
     MESH_NOT_FOUND: "mesh file not found",
     CONTACT_FROM_LAST_POSE: "contact parameters from the last known pose",
     CONTACT_MOVE_MISSES_POSE: "a contact move cannot reach the situation's pose",
+    CONTACTS_WITHIN_UNCERTAINTY: "contacts that hold together only within the uncertainty",
     CONTACT_NEARLY_PARALLEL: "contact sought nearly parallel to its plane",
     LARGE_DIS_MAX: "implausibly large dis-max",
     # Lxxx

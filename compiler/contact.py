@@ -86,9 +86,11 @@ def _normal_basis(d: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(d, u)])
 
 
-def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions) -> Motion | None:
+def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions, within=None) -> Motion | None:
     """The motion ``x ↦ R (x − centre) + centre + t`` with ``t`` in the span of ``directions`` (world,
-    after the rotation) that makes every relation hold, the smallest such ``t``; None if none does."""
+    after the rotation) that makes every relation hold, the smallest such ``t``; None if none does.
+    ``within``: residuals (one per relation) each may keep — relations that hold together only within
+    the uncertainty, the solver's compromise between them."""
     rotated = [Rel(r.a.moved(Motion(R, centre, np.zeros(3))), r.b, r.text, r.span) for r in rels]
     rows, rhs = zip(*(_rows(r) for r in rotated))
     J, r = np.vstack(rows), np.concatenate(rhs)
@@ -99,10 +101,13 @@ def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions) -> M
     else:
         t = np.zeros(3)
     m = Motion(np.asarray(R, float), np.asarray(centre, float), t)
-    if all(res.distance <= REACHED * max(1.0, float(np.linalg.norm(t))) and res.angle <= REACHED
-           for res in (relation_residual(rel, m) for rel in rels)):
-        return m
-    return None
+    scale = REACHED * max(1.0, float(np.linalg.norm(t)))
+    for k, rel in enumerate(rels):
+        res = relation_residual(rel, m)
+        d0, a0 = (within[k].distance, within[k].angle) if within is not None else (0.0, 0.0)
+        if res.distance > d0 + scale or res.angle > a0 + REACHED:
+            return None
+    return m
 
 
 def oblique(seek_world: np.ndarray, normal_world: np.ndarray) -> bool:

@@ -102,6 +102,30 @@ def test_a_contact_the_kept_ones_forbid_is_an_error(tmp_path):
     assert d.code == "E907" and d.span.line == 6 and [lab.span.text for lab in d.labels] == ["(face-F1 SUR face-B1)"]
 
 
+@pytest.mark.parametrize("tilt", [0.1, 0.5, 3.0])
+def test_a_kept_contact_broken_within_the_uncertainty_is_not_an_error(tmp_path, tilt):
+    """The stop leans ``tilt`` degrees: the block cannot lie flat on the table and on the stop at once. Within
+    the world's INCERTITUDE (1°) the cell may well be so; the model takes the pose nearest to both, each
+    relation within the INCERTITUDE (W008). Beyond it the contact would break the kept one (E907)."""
+    world = (CONF / "pousse.lmw").read_text(encoding="utf-8")
+    assert "(SOLIDE butee FIXE (POSE (520 60 30))" in world
+    (tmp_path / "pousse.lmw").write_text(world.replace("(SOLIDE butee FIXE (POSE (520 60 30))",
+                                                       f"(SOLIDE butee FIXE (POSE (520 60 30) (ROT (0 1 0) {tilt}))"),
+                                         encoding="utf-8")
+    path = tmp_path / "p.lmo"
+    shutil.copy(CONF / "pousse-oblique.lmo", path)
+    r = compile_program(path, target="ir")
+    found = [(d.code, d.span.line) for d in r.diagnostics]
+    if tilt > 1.0:
+        assert ("E907", 9) in found and r.output is None
+        return
+    assert found == [("W008", 9)], found
+    push = [n for n in nodes(json.loads(r.output)["instructions"]) if n["node"] == "Contact"][1]
+    assert {x["relation"] for x in push["residuals"]} == {"(face-avant SUR face-butee)", "(face-F1 SUR dessus)"}
+    for x in push["residuals"]:
+        assert x["distance_mm"] < 1e-6 and 0 < math.degrees(x["angle_rad"]) <= tilt + 1e-9, x
+
+
 def test_keeping_a_contact_that_is_not_made_is_an_error(tmp_path):
     """MAINTENIR keeps contacts already made (thesis §4.3.2): keeping F1 on the floor while the cube is
     still 110 mm above it cannot be done (before, it compiled, and the run stopped: no contact)."""

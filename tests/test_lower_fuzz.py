@@ -82,7 +82,7 @@ def test_random_programs_compile_without_internal_errors(seed, tmp_path):
         assert "E999" not in codes, (target, [d.message for d in first.diagnostics], path.read_text())
         # only the lowering's own refusals, and the static checks (random sequences do send the cube through
         # the corner's walls and onto faces it is nowhere near), may stop a program the checker accepted
-        assert all(c in ("E901", "E903", "E905", "E907", "E908", "W004", "W006", "W007") + STATIC for c in codes
+        assert all(c in ("E901", "E903", "E905", "E907", "E908", "W004", "W006", "W007", "W008") + STATIC for c in codes
                    if c.startswith(("E9", "W"))), codes
         if first.ok:
             assert compile_program(path, world=WORLD, target=target).output == first.output

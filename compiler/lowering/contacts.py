@@ -153,11 +153,12 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     path = cx.guarded_path() if approach and not known else ()
     sol = solve(rels + kept)  # TR1: the contact situation with the contacts kept (the model's update)
     if not sol.ok:
-        if kept and solve(rels).ok:
-            _incompatible(cx, ins, rels, kept)
-        else:
+        if not (kept and solve(rels).ok):
             cx.inconsistent(sol, ins.contact, ins)
-        return []
+            return []
+        if not _within_uncertainty(cx, ins, sol):
+            _incompatible(cx, ins, rels, kept)
+            return []
     rel = rels[index]
     kept_triples = tuple(kept_triple(r, tool0) for r in kept)
     tr1 = sol.motion
@@ -262,6 +263,24 @@ def _kept_made(cx: Lowering, kept: list[Rel]) -> bool:
     return False
 
 
+def _within_uncertainty(cx: Lowering, ins: ast.RealiserC, sol: Solution) -> bool:
+    """The new contact and the kept ones cannot all hold exactly: when the solver's nearest compromise
+    keeps each within the world's INCERTITUDE, the cell may well be so (a stop leaning 0.1°): the model
+    takes that compromise (W008); beyond it, the new contact breaks a kept one (E907)."""
+    tol_rad = math.radians(cx.inc_deg) + SMALL_ROTATION_RAD
+    if any(r.distance > cx.inc_mm + SAME_MM or r.angle > tol_rad for r in sol.residuals):
+        return False
+    worst = max(sol.residuals, key=lambda r: (r.angle / tol_rad, r.distance / (cx.inc_mm + SAME_MM)))
+    cx.diags.warning(codes.CONTACTS_WITHIN_UNCERTAINTY,
+                     "this contact and the contacts kept hold together only within the world's INCERTITUDE: "
+                     "the model takes the pose nearest to all of them", ins.span,
+                     notes=[f"{r.relation} is off by {r.distance:.3f} mm and {math.degrees(r.angle):.3f}°"
+                            for r in sol.residuals if not r.ok] or
+                           [f"{worst.relation} is off by {worst.distance:.3f} mm and {math.degrees(worst.angle):.3f}°"],
+                     help="if the faces should meet exactly, check their poses in the world file")
+    return True
+
+
 def _incompatible(cx: Lowering, ins, rels: list, kept: list) -> None:
     """MAINTENIR's contacts cannot all hold once the new contact is made: the contact alone would break
     the ones it is not compatible with."""
@@ -357,7 +376,7 @@ def _reached(cx: Lowering, ins, p: Primitive, rotation_frame: np.ndarray, rotati
         dirs = [start.R @ contact.seek_direction(p.seek, p.maintained, p.normal)]
     # the kept contacts: after the turn, each along its direction slid on the other contacts' planes
     dirs = dirs + [R @ (start.R @ d) for d in contact.remake_directions(p.maintained, p.normal)]
-    reached = contact.reached(p.rels, R, centre, dirs)
+    reached = contact.reached(p.rels, R, centre, dirs, within=None if p.sol.ok else p.sol.residuals)  # W008
     if reached is None:
         cx.diags.warning(codes.CONTACT_MOVE_MISSES_POSE,
                          "the contact primitive's moves cannot reach the pose that satisfies this "
