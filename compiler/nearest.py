@@ -193,12 +193,19 @@ def _psd3(a, tau):
     if c2 > tau * tr:  # the middle one is about c₂ / tr
         # the adjugate of a rank-2 matrix is λ₁λ₂ n nᵀ: its largest column is along the null vector
         n = _unit(_largest_column(c00, c01, c02, c11, c12, c22))
-        P = tuple(tuple((tr * ((i == j) - n[i] * n[j]) - a[i][j]) / c2 for j in range(3)) for i in range(3))
+        n0, n1, n2 = n
+        # written out (a generator per entry cost more than the arithmetic); ``a`` may be symmetric only
+        # to rounding, so each entry reads its own a[i][j]
+        a10, a20, a21 = a[1][0], a[2][0], a[2][1]
+        P = (((tr * (1.0 - n0 * n0) - a00) / c2, (tr * (0.0 - n0 * n1) - a01) / c2, (tr * (0.0 - n0 * n2) - a02) / c2),
+             ((tr * (0.0 - n1 * n0) - a10) / c2, (tr * (1.0 - n1 * n1) - a11) / c2, (tr * (0.0 - n1 * n2) - a12) / c2),
+             ((tr * (0.0 - n2 * n0) - a20) / c2, (tr * (0.0 - n2 * n1) - a21) / c2, (tr * (1.0 - n2 * n2) - a22) / c2))
         return 2, P, [n]
     u = _unit(_largest_column(a00, a01, a02, a11, a12, a22))
-    lam = a00 * u[0] * u[0] + a11 * u[1] * u[1] + a22 * u[2] * u[2] + \
-        2.0 * (a01 * u[0] * u[1] + a02 * u[0] * u[2] + a12 * u[1] * u[2])
-    P = tuple(tuple(u[i] * u[j] / lam for j in range(3)) for i in range(3))
+    u0, u1, u2 = u
+    lam = a00 * u0 * u0 + a11 * u1 * u1 + a22 * u2 * u2 + 2.0 * (a01 * u0 * u1 + a02 * u0 * u2 + a12 * u1 * u2)
+    P = ((u0 * u0 / lam, u0 * u1 / lam, u0 * u2 / lam), (u1 * u0 / lam, u1 * u1 / lam, u1 * u2 / lam),
+         (u2 * u0 / lam, u2 * u1 / lam, u2 * u2 / lam))
     return 1, P, list(_basis(u))
 
 
@@ -447,10 +454,14 @@ class Rows:
         self.evals += 1
         f = _rflat(q)
         vx, vy, vz = v
-        if self.nb:
-            f += [vx, vy, vz, 1.0] + [vx * r for r in f] + [vy * r for r in f] + [vz * r for r in f]
+        if self.nb:  # v ⊗ R written out: three list comprehensions cost more than the 27 products
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = f
+            f += (vx, vy, vz, 1.0,
+                  vx * r0, vx * r1, vx * r2, vx * r3, vx * r4, vx * r5, vx * r6, vx * r7, vx * r8,
+                  vy * r0, vy * r1, vy * r2, vy * r3, vy * r4, vy * r5, vy * r6, vy * r7, vy * r8,
+                  vz * r0, vz * r1, vz * r2, vz * r3, vz * r4, vz * r5, vz * r6, vz * r7, vz * r8)
         else:
-            f += [vx, vy, vz, 1.0]
+            f += (vx, vy, vz, 1.0)
         Jg = (self.C @ np.array(f)).reshape(self.m, 7)
         return Jg, (Jg.T @ Jg).tolist()
 
