@@ -181,9 +181,17 @@ def newell_normal(polygon: ArrayLike) -> np.ndarray:
 # -- points, lines and planes ----------------------------------------------------------------------
 # Lines are (point, unit direction), planes (point, unit normal), all arrays of shape (3,) in mm.
 
+def cross3(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """``a × b`` of two 3-vectors (3,), written out: the same products and differences as ``np.cross`` (so the
+    same bits), without its axis handling, which costs ten times the arithmetic on one pair of 3-vectors."""
+    a0, a1, a2 = np.asarray(a, dtype=float).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=float).tolist()
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
     """Angle in [0, π] between two vectors, accurate near 0 and π (atan2 of |a×b| and a·b)."""
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
+    return float(np.arctan2(np.linalg.norm(cross3(a, b)), np.dot(a, b)))
 
 
 def perpendicular(v: ArrayLike) -> np.ndarray:
@@ -191,7 +199,7 @@ def perpendicular(v: ArrayLike) -> np.ndarray:
     ``e_k`` least aligned with ``v`` (the first such axis on ties)."""
     v = normalize(v)
     k = int(np.argmin(np.abs(v)))
-    return normalize(np.cross(v, np.eye(3)[k]))
+    return normalize(cross3(v, np.eye(3)[k]))
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray, *, eps: float = ZERO) -> tuple[np.ndarray, np.ndarray, float]:
@@ -201,7 +209,7 @@ def rotation_between(a: np.ndarray, b: np.ndarray, *, eps: float = ZERO) -> tupl
     The axis is ``a × b``; for ``a = b`` it is ``perpendicular(a)`` with angle 0, and for ``a = -b``
     (a half turn, no smallest axis) ``perpendicular(a)`` with angle π.
     """
-    axis = np.cross(a, b)
+    axis = cross3(a, b)
     n = float(np.linalg.norm(axis))
     if n <= eps:
         axis = perpendicular(a)
@@ -304,7 +312,7 @@ def plane_plane_line(p1: np.ndarray, n1: np.ndarray, p2: np.ndarray, n2: np.ndar
                      eps: float = ZERO) -> tuple[np.ndarray, np.ndarray] | None:
     """The intersection line (point (3,), unit direction (3,)) of two planes (point, unit normal);
     ``None`` when parallel. The point is the one nearest to ``p1``."""
-    d = np.cross(n1, n2)
+    d = cross3(n1, n2)
     nd = float(np.linalg.norm(d))
     if nd <= eps:
         return None
@@ -332,7 +340,7 @@ def nearest_point_to_line_in_plane(polygon: ArrayLike, line_point: np.ndarray, l
     """The point of a planar polygon (k, 3) nearest to a line lying in the polygon's plane. When the
     line crosses the polygon every crossing point is nearest; ``fallback`` projected on the line is
     returned then (any point of the line gives the same rotation about it)."""
-    m = np.cross(plane_normal, line_dir)  # in the plane, normal to the line
+    m = cross3(plane_normal, line_dir)  # in the plane, normal to the line
     sd = (np.asarray(polygon) - line_point) @ m
     if sd.min() <= 0.0 <= sd.max():
         return project_on_line(fallback, line_point, line_dir)
@@ -343,7 +351,7 @@ def nearest_point_of_disk_to_line(centre: np.ndarray, radius: float, line_point:
                                   plane_normal: np.ndarray) -> np.ndarray:
     """The point (3,) of a disk (``centre`` (3,), ``radius`` mm) nearest to a line in the disk's plane (the
     foot of the centre if the line crosses the disk)."""
-    m = np.cross(plane_normal, line_dir)
+    m = cross3(plane_normal, line_dir)
     sd = float(np.dot(centre - line_point, m))
     if abs(sd) <= radius:
         return project_on_line(centre, line_point, line_dir)

@@ -301,6 +301,15 @@ def _layout():
 
 
 _SRC, _DST, _COEF, _COEF_L = _layout()  # C[:, DST] = D[:, SRC] (COEF + COEF_L / L)
+# ... as one gather: C = D[:, FROM] (T0 + T1 / L), D's rows ending in a 17th number, 0 (the entries no
+# number feeds take it, times a zero coefficient: +0, as before). The 13 columns of the rows without the
+# bilinear term apart (KEEP: those columns of the 7 × 40 layout).
+_FROM = np.full(280, 16)
+_FROM[_DST] = _SRC
+_T0, _T1 = np.zeros(280), np.zeros(280)
+_T0[_DST], _T1[_DST] = _COEF, _COEF_L
+_KEEP = (np.arange(7)[:, None] * 40 + np.arange(13)).ravel()
+_FROM13, _T0_13, _T1_13 = _FROM[_KEEP], _T0[_KEEP], _T1[_KEEP]
 
 
 class Rows:
@@ -332,7 +341,7 @@ class Rows:
         self.L = L
         size = max(L, -lo[0], -lo[1], -lo[2], hi[0], hi[1], hi[2])
         self.tol = 1e-13 * size  # a row this small is zero (double precision on coordinates of this size)
-        lin, bil = [], []  # rows as (X₁₁ … X₃₃, a, k, m): bilinear ones (m ≠ 0) apart
+        lin, bil = [], []  # rows as (X₁₁ … X₃₃, a, k, m, 0): bilinear ones (m ≠ 0) apart
         # (mover's direction, fixed direction, the signs it may take onto the fixed one)
         pairs: list[tuple[Sequence[float], Sequence[float], tuple[float, ...]]] = []
         points = []
@@ -343,13 +352,13 @@ class Rows:
             d0, d1, d2 = p[0] - cx, p[1] - cy, p[2] - cz
             e0, e1, e2 = e
             lin.append((e0 * d0, e0 * d1, e0 * d2, e1 * d0, e1 * d1, e1 * d2, e2 * d0, e2 * d1, e2 * d2, e0, e1, e2,
-                        e0 * (cx - q[0]) + e1 * (cy - q[1]) + e2 * (cz - q[2]), 0.0, 0.0, 0.0))
+                        e0 * (cx - q[0]) + e1 * (cy - q[1]) + e2 * (cz - q[2]), 0.0, 0.0, 0.0, 0.0))
 
         def moved_direction(e, m, s):
             e0, e1, e2 = L * e[0], L * e[1], L * e[2]
             m0, m1, m2 = m
             lin.append((e0 * m0, e0 * m1, e0 * m2, e1 * m0, e1 * m1, e1 * m2, e2 * m0, e2 * m1, e2 * m2, 0.0, 0.0, 0.0,
-                        -L * s, 0.0, 0.0, 0.0))
+                        -L * s, 0.0, 0.0, 0.0, 0.0))
 
         def moved_carrier(m, p, q):
             if directions_only:
@@ -357,7 +366,7 @@ class Rows:
             w0, w1, w2 = q[0] - cx, q[1] - cy, q[2] - cz
             m0, m1, m2 = m
             bil.append((w0 * m0, w0 * m1, w0 * m2, w1 * m0, w1 * m1, w1 * m2, w2 * m0, w2 * m1, w2 * m2, 0.0, 0.0, 0.0,
-                        -(m0 * (p[0] - cx) + m1 * (p[1] - cy) + m2 * (p[2] - cz)), m0, m1, m2))
+                        -(m0 * (p[0] - cx) + m1 * (p[1] - cy) + m2 * (p[2] - cz)), m0, m1, m2, 0.0))
 
         E = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         for r in rels:
@@ -437,15 +446,15 @@ class Rows:
         self.pairs = pairs
         self.m1, self.nb = m1, nb = len(lin), len(bil)
         self.m = m = m1 + nb
-        D = np.array(lin + bil, dtype=float).reshape(m, 16)
+        D = np.array(lin + bil, dtype=float).reshape(m, 17)
         self.X = D[:, :9]
         self.k = D[:, 12]
         self.av = D[:m1, 9:12]
         self.Mb = D[m1:, 13:16]
-        C = np.zeros((m, 280))
-        C[:, _DST] = D[:, _SRC] * (_COEF + _COEF_L * (1.0 / L))
-        C = C.reshape(7 * m, 40)
-        self.C = C if nb else np.ascontiguousarray(C[:, :13])
+        if nb:
+            self.C = (D.take(_FROM, axis=1) * (_T0 + _T1 * (1.0 / L))).reshape(7 * m, 40)
+        else:  # no bilinear row: the 13 features (R, v, 1) alone
+            self.C = (D.take(_FROM13, axis=1) * (_T0_13 + _T1_13 * (1.0 / L))).reshape(7 * m, 13)
         self.evals = 0
 
     # -- the rows and their derivatives ------------------------------------------------------------
@@ -519,12 +528,45 @@ class Rows:
 
     # -- the normal equations, by 3 × 3 blocks -----------------------------------------------------
     def blocks(self, K):
-        """The least-squares structure of [J | g]ᵀ[J | g]: ranks and pseudo-inverses of the translation
-        block and of the rotation block's Schur complement, their null vectors, the Gauss–Newton step."""
-        K0, K1, K2, K3, K4, K5 = K[0], K[1], K[2], K[3], K[4], K[5]
-        tau = EPS_RANK * max(1.0, K0[0] + K1[1] + K2[2] + K3[3] + K4[4] + K5[5])
-        rv, Pv, Nv = _psd3((K3[3:6], K4[3:6], K5[3:6]), tau)
-        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = Pv
+        """The least-squares structure of [J | g]ᵀ[J | g] (:class:`_Blocks`), factored when first asked for."""
+        return _Blocks(K)
+
+
+class _Blocks:
+    """The least-squares structure of [J | g]ᵀ[J | g] = K: ranks and pseudo-inverses of the translation
+    block and of the rotation block's Schur complement, their null vectors, the Gauss–Newton step.
+
+    Factored lazily, in two stages, on the first read of one of their attributes: most rows evaluated are
+    only compared by ``g2`` (a line search's rejected trial, the step that lands on the solutions) or only
+    need the translation block (:meth:`Rows.fit`), and the factoring costs as much as the evaluation."""
+
+    __slots__ = ("K", "J", "tau", "rv", "Pv", "Nv", "rs", "Ps", "Ns", "yd", "yv")
+    _TRANSLATION = frozenset(("rv", "Pv", "Nv"))
+    _ROTATION = frozenset(("rs", "Ps", "Ns", "yd", "yv"))
+
+    def __init__(self, K):
+        self.K = K
+
+    def __getattr__(self, name):  # only for a slot not yet set: factor the stage it belongs to
+        if name in _Blocks._TRANSLATION:
+            self._translation()
+        elif name in _Blocks._ROTATION:
+            if not hasattr(self, "Pv"):
+                self._translation()
+            self._rotation()
+        else:
+            raise AttributeError(name)
+        return object.__getattribute__(self, name)
+
+    def _translation(self):
+        K = self.K
+        K3, K4, K5 = K[3], K[4], K[5]
+        self.tau = EPS_RANK * max(1.0, K[0][0] + K[1][1] + K[2][2] + K3[3] + K4[4] + K5[5])
+        self.rv, self.Pv, self.Nv = _psd3((K3[3:6], K4[3:6], K5[3:6]), self.tau)
+
+    def _rotation(self):
+        K0, K1, K2, K3, K4, K5 = self.K[0], self.K[1], self.K[2], self.K[3], self.K[4], self.K[5]
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.Pv
         # Kdv Kvv⁺ (rows a, b, c) and the Schur complement S = Kdd − Kdv Kvv⁺ Kvd
         a0 = K0[3] * p00 + K0[4] * p10 + K0[5] * p20
         a1 = K0[3] * p01 + K0[4] * p11 + K0[5] * p21
@@ -545,24 +587,17 @@ class Rows:
         sd0 = K0[6] - (a0 * g3 + a1 * g4 + a2 * g5)
         sd1 = K1[6] - (b0 * g3 + b1 * g4 + b2 * g5)
         sd2 = K2[6] - (c0 * g3 + c1 * g4 + c2 * g5)
-        rs, Ps, Ns = _psd3(((s00, s01, s02), (s01, s11, s12), (s02, s12, s22)), tau)
-        (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = Ps
+        self.rs, self.Ps, self.Ns = _psd3(((s00, s01, s02), (s01, s11, s12), (s02, s12, s22)), self.tau)
+        (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = self.Ps
         y0 = -(q00 * sd0 + q01 * sd1 + q02 * sd2)
         y1 = -(q10 * sd0 + q11 * sd1 + q12 * sd2)
         y2 = -(q20 * sd0 + q21 * sd1 + q22 * sd2)
         t0 = g3 + K3[0] * y0 + K3[1] * y1 + K3[2] * y2
         t1 = g4 + K4[0] * y0 + K4[1] * y1 + K4[2] * y2
         t2 = g5 + K5[0] * y0 + K5[1] * y1 + K5[2] * y2
-        yv = (-(p00 * t0 + p01 * t1 + p02 * t2), -(p10 * t0 + p11 * t1 + p12 * t2), -(p20 * t0 + p21 * t1 + p22 * t2))
-        return _Blocks(rv, Pv, Nv, rs, Ps, Ns, (y0, y1, y2), yv, K)
-
-
-class _Blocks:
-    __slots__ = ("rv", "Pv", "Nv", "rs", "Ps", "Ns", "yd", "yv", "K", "J")
-
-    def __init__(self, rv, Pv, Nv, rs, Ps, Ns, yd, yv, K):
-        self.rv, self.Pv, self.Nv, self.rs, self.Ps, self.Ns = rv, Pv, Nv, rs, Ps, Ns
-        self.yd, self.yv, self.K = yd, yv, K
+        self.yd = (y0, y1, y2)
+        self.yv = (-(p00 * t0 + p01 * t1 + p02 * t2), -(p10 * t0 + p11 * t1 + p12 * t2),
+                   -(p20 * t0 + p21 * t1 + p22 * t2))
 
     @property
     def g2(self) -> float:

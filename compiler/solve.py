@@ -36,10 +36,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .geometry import (Pose, clamp_to_segment, common_perpendicular_feet,
+from .geometry import (Pose, clamp_to_segment, common_perpendicular_feet, cross3,
                        line_plane_intersection, matrix_to_quaternion, nearest_point_of_disk_to_line,
                        nearest_point_to_line_in_plane, normalize, perpendicular, plane_plane_line, project_on_line,
                        reject, rotation_between)
+from .nearest import Rows, nearest, quaternion
 from .tolerances import ACCEPT_MM, ACCEPT_RAD, NO_AXIS, SAME_DIRECTION, SAME_MM
 from .tolerances import PARALLEL_SIN as PARALLEL, SOLVER_EXACT as TOL  # the short names the formulas use
 
@@ -466,7 +467,7 @@ class _Rot:
 
 
 def _parallel(u, v) -> bool:
-    return float(np.linalg.norm(np.cross(u, v))) <= SAME_DIRECTION
+    return float(np.linalg.norm(cross3(u, v))) <= SAME_DIRECTION
 
 
 def _same_point(p, q) -> bool:
@@ -582,7 +583,7 @@ def _translation_in(allowed: _T, a: Geo, b: Geo, kind: str) -> np.ndarray | None
     else:
         assert allowed.v is not None  # a plane
         u = perpendicular(allowed.v)
-        basis = np.stack([u, np.cross(allowed.v, u)], axis=1)
+        basis = np.stack([u, cross3(allowed.v, u)], axis=1)
     if basis.shape[1] == 0:
         return np.zeros(3) if np.linalg.norm(rhs) <= TOL else None
     M = A @ basis
@@ -648,11 +649,9 @@ def _found_motion(found) -> Motion:
 
 def dof_left(rels: list[Rel], m: Motion) -> int:
     """6 − rank of the relations' Jacobian at ``m`` (rotations scaled to mm by the situation's size)."""
-    from .nearest import Rows, _quat
-
     rows = Rows(rels)
     c = np.asarray(rows.c)
-    return rows.at(_quat(m.R), tuple((m.apply(c) - c).tolist())).dof
+    return rows.at(quaternion(m.R), tuple((m.apply(c) - c).tolist())).dof
 
 
 def _accept2(rels: list[Rel]) -> float:
@@ -661,8 +660,6 @@ def _accept2(rels: list[Rel]) -> float:
 
 
 def _nearest(rels: list[Rel], method: str) -> Solution:
-    from .nearest import nearest
-
     found = nearest(rels, seeds=lambda: [solve_one(r).motion.R for r in rels], accept2=_accept2(rels))
     m = _found_motion(found)
     sol = _finish(rels, m, method, [], None if found.feasible else "no motion satisfies every relation",
