@@ -771,6 +771,9 @@ class _Local:
 
 # == closed forms ===================================================================================
 
+_I3 = np.eye(3)  # only read (np.eye costs a few µs a call)
+
+
 def _align(d, e):
     """The smallest rotation (numpy) turning unit d onto unit e; a half turn about e × (the world axis
     least aligned with d) when they are opposite."""
@@ -784,7 +787,7 @@ def _align(d, e):
         return 2.0 * np.outer(u, u) - np.eye(3)
     k = (ax[0] / s, ax[1] / s, ax[2] / s)
     K = np.array(((0.0, -k[2], k[1]), (k[2], 0.0, -k[0]), (-k[1], k[0], 0.0)))
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    return _I3 + s * K + (1.0 - c) * (K @ K)
 
 
 def _triad(d1, d2, e1, e2):
@@ -881,7 +884,7 @@ def _family(rows: Rows, d, e):
     At = A.transpose(0, 2, 1)  # batched products (einsum is slower on arrays this small)
     N = At @ A
     r = At @ b[:, :, None]
-    N += (1e-12 * (N[:, 0, 0] + N[:, 1, 1] + N[:, 2, 2]) + 1e-300)[:, None, None] * np.eye(3)
+    N += (1e-12 * (N[:, 0, 0] + N[:, 1, 1] + N[:, 2, 2]) + 1e-300)[:, None, None] * _I3
     x = np.linalg.solve(N, -r)
     res = (A @ x)[:, :, 0] + b
     res = (res * res).sum(axis=1).tolist()

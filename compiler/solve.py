@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -69,12 +70,13 @@ class Geo:
         return "line" if self.kind == "axis" else self.kind
 
     def moved(self, m: Motion) -> Geo:
-        return replace(
-            self, point=m.apply(self.point),
-            direction=None if self.direction is None else m.R @ self.direction,
-            segment=None if self.segment is None else m.apply(self.segment),
-            polygon=None if self.polygon is None else m.apply(self.polygon),
-            rotation=None if self.rotation is None else m.R @ self.rotation)
+        # the constructor, not dataclasses.replace (which costs as much as moving the point)
+        return Geo(self.name, self.kind, self.real, self.side, m.apply(self.point),
+                   None if self.direction is None else m.R @ self.direction,
+                   None if self.segment is None else m.apply(self.segment),
+                   None if self.polygon is None else m.apply(self.polygon),
+                   self.disk_radius,
+                   None if self.rotation is None else m.R @ self.rotation)
 
     def to_json(self) -> dict:
         out = {"name": self.name, "kind": self.kind, "real": self.real, "side": self.side,
@@ -133,6 +135,11 @@ class Motion:
 
     def apply(self, x):
         return (np.asarray(x) - self.C) @ self.R.T + self.C + self.t
+
+    @cached_property
+    def lists(self) -> tuple[list, list, list]:
+        """R, C and t as nested lists of floats, once: the residuals of every relation read them."""
+        return self.R.tolist(), self.C.tolist(), self.t.tolist()
 
     def pose(self) -> Pose:
         """The same motion as a ``Pose`` (x ↦ R x + p)."""
@@ -213,11 +220,13 @@ def relation_residual(rel: Rel, m: Motion | None = None) -> Residual:
     p = a.point.tolist()
     d = None if a.direction is None else a.direction.tolist()
     if m is not None:  # move the mover's point and direction: R (x − C) + C + t, R d
-        R, C, t = m.R.tolist(), m.C.tolist(), m.t.tolist()
+        (R0, R1, R2), C, t = m.lists
         x0, x1, x2 = p[0] - C[0], p[1] - C[1], p[2] - C[2]
-        p = [R[i][0] * x0 + R[i][1] * x1 + R[i][2] * x2 + C[i] + t[i] for i in range(3)]
+        p = [R0[0] * x0 + R0[1] * x1 + R0[2] * x2 + C[0] + t[0], R1[0] * x0 + R1[1] * x1 + R1[2] * x2 + C[1] + t[1],
+             R2[0] * x0 + R2[1] * x1 + R2[2] * x2 + C[2] + t[2]]
         if d is not None:
-            d = [R[i][0] * d[0] + R[i][1] * d[1] + R[i][2] * d[2] for i in range(3)]
+            d = [R0[0] * d[0] + R0[1] * d[1] + R0[2] * d[2], R1[0] * d[0] + R1[1] * d[1] + R1[2] * d[2],
+                 R2[0] * d[0] + R2[1] * d[1] + R2[2] * d[2]]
     q = b.point.tolist()
     e = None if b.direction is None else b.direction.tolist()
     w = (p[0] - q[0], p[1] - q[1], p[2] - q[2])  # from the fixed point to the mover's
@@ -276,15 +285,16 @@ class Single:
     warnings: list[str] = field(default_factory=list)
 
 
-def _translate(a: Geo, b: Geo, kind: str) -> np.ndarray:
-    """The smallest translation that makes a relation whose directions already agree hold."""
+def _translate(p: np.ndarray, b: Geo, kind: str) -> np.ndarray:
+    """The smallest translation that makes a relation whose directions already agree hold (``p``: the
+    mover's point, all of the mover it needs)."""
     if kind == "point-point":
-        return b.point - a.point
+        return b.point - p
     assert b.direction is not None  # a line or a plane
     if kind in ("point-line", "line-line"):
-        return reject(b.point - a.point, b.direction)
+        return reject(b.point - p, b.direction)
     if kind in ("point-plane", "line-plane", "plane-plane"):
-        return float(np.dot(b.point - a.point, b.direction)) * b.direction
+        return float(np.dot(b.point - p, b.direction)) * b.direction
     raise AssertionError(kind)  # pragma: no cover
 
 
@@ -311,7 +321,7 @@ def solve_one(rel: Rel) -> Single:
     a, b = rel.a, rel.b
 
     def translation_only(warnings=()) -> Single:  # no turn needed: the smallest translation (step 3)
-        return Single(Motion(np.eye(3), a.point, _translate(a, b, kind)), None, list(warnings))
+        return Single(Motion(np.eye(3), a.point, _translate(a.point, b, kind)), None, list(warnings))
 
     if kind in ("point-point", "point-line", "point-plane"):
         return translation_only()
@@ -383,7 +393,7 @@ def solve_one(rel: Rel) -> Single:
     else:  # pragma: no cover - the checker refuses other combinations
         raise ValueError(kind)
     turned = Motion(R, centre, np.zeros(3))
-    t = _translate(a.moved(turned), b, kind)
+    t = _translate(turned.apply(a.point), b, kind)  # only the point: moving the polygon too was wasted
     return Single(Motion(R, centre, t), axis, warnings)
 
 
@@ -563,7 +573,7 @@ def _rotation_allowed(families: list[_Rot], centre: np.ndarray, axis: np.ndarray
 def _translation_in(allowed: _T, a: Geo, b: Geo, kind: str) -> np.ndarray | None:
     """The smallest translation within ``allowed`` that makes the relation hold (§3.6.1: projections
     in the allowed direction), or None when there is none."""
-    t_free = _translate(a, b, kind)
+    t_free = _translate(a.point, b, kind)
     if allowed.kind == "free":
         return t_free
     if kind == "point-point":
