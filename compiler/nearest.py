@@ -329,14 +329,8 @@ class Rows:
             cz += p[2]
         cx, cy, cz = cx / n, cy / n, cz / n
         self.c = (cx, cy, cz)
-        lo = list(pts[0])
-        hi = list(pts[0])
-        for p in pts + [r.b.point.tolist() for r in rels]:
-            for i in range(3):
-                if p[i] < lo[i]:
-                    lo[i] = p[i]
-                elif p[i] > hi[i]:
-                    hi[i] = p[i]
+        xs, ys, zs = zip(*pts, *[r.b.point.tolist() for r in rels])  # every point's coordinates, by axis
+        lo, hi = (min(xs), min(ys), min(zs)), (max(xs), max(ys), max(zs))
         L = max(10.0, hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])  # the situation's size (mm)
         self.L = L
         size = max(L, -lo[0], -lo[1], -lo[2], hi[0], hi[1], hi[2])

@@ -104,8 +104,8 @@ class Rel:
     text: str = ""
     span: object = None
 
-    @property
-    def type(self) -> str:
+    @cached_property
+    def type(self) -> str:  # cached: the solver asks it of every relation several times a solve
         return f"{self.a.shape}-{self.b.shape}"
 
     @property
