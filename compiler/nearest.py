@@ -450,6 +450,16 @@ class Rows:
         else:  # no bilinear row: the 13 features (R, v, 1) alone
             self.C = (D.take(_FROM13, axis=1) * (_T0_13 + _T1_13 * (1.0 / L))).reshape(7 * m, 13)
         self.evals = 0
+        self._pv = None  # translation_pinv's, once asked for
+
+    def translation_pinv(self):
+        """(AᵀA)⁺ (numpy) of the linear rows' translation coefficients A, once a solve: each family of
+        rotations (one per sense of a direction pair) cancels the translation with it."""
+        if self._pv is None:
+            A = self.av
+            Kvv = (A.T @ A).tolist()
+            self._pv = np.array(_psd3(Kvv, EPS_RANK * max(1.0, Kvv[0][0] + Kvv[1][1] + Kvv[2][2]))[1])
+        return self._pv
 
     # -- the rows and their derivatives ------------------------------------------------------------
     def eval(self, q, v):
@@ -840,12 +850,10 @@ def _family(rows: Rows, d, e):
     def at(phi):
         return M0 + math.sin(phi) * M1 + math.cos(phi) * M2
 
-    smallest = at(math.atan2(tr1, tr2))  # the smallest rotation of the family: tr R(φ) largest
+    phi_smallest = math.atan2(tr1, tr2)  # the smallest rotation of the family: tr R(φ) largest
     if rows.nb == 0:
         A = rows.av
-        Kvv = (A.T @ A).tolist()
-        _, Pv, _ = _psd3(Kvv, EPS_RANK * max(1.0, Kvv[0][0] + Kvv[1][1] + Kvv[2][2]))
-        C = P - A @ (np.array(Pv) @ (A.T @ P))  # the part of the rows no translation can cancel
+        C = P - A @ (rows.translation_pinv() @ (A.T @ P))  # the part of the rows no translation can cancel
         G = (C.T @ C).tolist()
         g11, g12, g22 = G[1][1], G[1][2], G[2][2]
         det = g11 * g22 - g12 * g12
@@ -864,9 +872,10 @@ def _family(rows: Rows, d, e):
                 return []
             phi0, da = math.atan2(al, be), math.acos(max(-1.0, min(1.0, x)))
             return [at(phi0 + da), at(phi0 - da)]
-        return [smallest] if G[0][0] <= tol + 1e-24 * (G[0][0] + 1.0) else []
+        return [at(phi_smallest)] if G[0][0] <= tol + 1e-24 * (G[0][0] + 1.0) else []
     # rows with the bilinear term: the translation's coefficients depend on φ too. When the family's
     # smallest rotation is a solution it is the answer; else scan the circle for the roots
+    smallest = at(phi_smallest)
     if rows.fit(_quat(smallest))[1] <= tol:
         return [smallest]
     phis, S = _CIRCLE  # S: the rows (1, sin φ, cos φ) of the samples
