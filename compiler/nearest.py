@@ -545,7 +545,7 @@ class _Blocks:
     need the translation block (:meth:`Rows.fit`), and the factoring costs as much as the evaluation."""
 
     __slots__ = ("K", "J", "tau", "rv", "Pv", "Nv", "rs", "Ps", "Ns", "yd", "yv")
-    _TRANSLATION = frozenset(("rv", "Pv", "Nv"))
+    _TRANSLATION = frozenset(("tau", "rv", "Pv", "Nv"))
     _ROTATION = frozenset(("rs", "Ps", "Ns", "yd", "yv"))
 
     def __init__(self, K):
@@ -555,9 +555,7 @@ class _Blocks:
         if name in _Blocks._TRANSLATION:
             self._translation()
         elif name in _Blocks._ROTATION:
-            if not hasattr(self, "Pv"):
-                self._translation()
-            self._rotation()
+            self._rotation()  # which reads Pv: the translation block first, when it is not yet factored
         else:
             raise AttributeError(name)
         return object.__getattribute__(self, name)
@@ -569,8 +567,8 @@ class _Blocks:
         self.rv, self.Pv, self.Nv = _psd3((K3[3:6], K4[3:6], K5[3:6]), self.tau)
 
     def _rotation(self):
-        K0, K1, K2, K3, K4, K5 = self.K[0], self.K[1], self.K[2], self.K[3], self.K[4], self.K[5]
         (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.Pv
+        K0, K1, K2, K3, K4, K5 = self.K[0], self.K[1], self.K[2], self.K[3], self.K[4], self.K[5]
         # Kdv Kvv⁺ (rows a, b, c) and the Schur complement S = Kdd − Kdv Kvv⁺ Kvd
         a0 = K0[3] * p00 + K0[4] * p10 + K0[5] * p20
         a1 = K0[3] * p01 + K0[4] * p11 + K0[5] * p21

@@ -648,9 +648,9 @@ _MIRROR = {"line-point": "point-line", "plane-point": "point-plane", "plane-line
 
 def _scale(rels: list[Rel]) -> float:
     """A length to weigh directions against positions (mm)."""
-    pts = [r.a.point.tolist() for r in rels] + [r.b.point.tolist() for r in rels]
     # the extent along each axis, in plain floats (numpy's ptp on a few points costs more than the solve's rows)
-    return max(10.0, *(max(p[i] for p in pts) - min(p[i] for p in pts) for i in range(3)))
+    xs, ys, zs = zip(*[r.a.point.tolist() for r in rels], *[r.b.point.tolist() for r in rels])
+    return max(10.0, max(xs) - min(xs), max(ys) - min(ys), max(zs) - min(zs))
 
 
 def _found_motion(found) -> Motion:
