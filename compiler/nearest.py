@@ -532,43 +532,12 @@ class Rows:
 
     # -- the normal equations, by 3 × 3 blocks -----------------------------------------------------
     def blocks(self, K):
-        """The least-squares structure of [J | g]ᵀ[J | g] (:class:`_Blocks`), factored when first asked for."""
-        return _Blocks(K)
-
-
-class _Blocks:
-    """The least-squares structure of [J | g]ᵀ[J | g] = K: ranks and pseudo-inverses of the translation
-    block and of the rotation block's Schur complement, their null vectors, the Gauss–Newton step.
-
-    Factored lazily, in two stages, on the first read of one of their attributes: most rows evaluated are
-    only compared by ``g2`` (a line search's rejected trial, the step that lands on the solutions) or only
-    need the translation block (:meth:`Rows.fit`), and the factoring costs as much as the evaluation."""
-
-    __slots__ = ("K", "J", "tau", "rv", "Pv", "Nv", "rs", "Ps", "Ns", "yd", "yv")
-    _TRANSLATION = frozenset(("tau", "rv", "Pv", "Nv"))
-    _ROTATION = frozenset(("rs", "Ps", "Ns", "yd", "yv"))
-
-    def __init__(self, K):
-        self.K = K
-
-    def __getattr__(self, name):  # only for a slot not yet set: factor the stage it belongs to
-        if name in _Blocks._TRANSLATION:
-            self._translation()
-        elif name in _Blocks._ROTATION:
-            self._rotation()  # which reads Pv: the translation block first, when it is not yet factored
-        else:
-            raise AttributeError(name)
-        return object.__getattribute__(self, name)
-
-    def _translation(self):
-        K = self.K
-        K3, K4, K5 = K[3], K[4], K[5]
-        self.tau = EPS_RANK * max(1.0, K[0][0] + K[1][1] + K[2][2] + K3[3] + K4[4] + K5[5])
-        self.rv, self.Pv, self.Nv = _psd3((K3[3:6], K4[3:6], K5[3:6]), self.tau)
-
-    def _rotation(self):
-        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self.Pv
-        K0, K1, K2, K3, K4, K5 = self.K[0], self.K[1], self.K[2], self.K[3], self.K[4], self.K[5]
+        """The least-squares structure of [J | g]ᵀ[J | g]: ranks and pseudo-inverses of the translation
+        block and of the rotation block's Schur complement, their null vectors, the Gauss–Newton step."""
+        K0, K1, K2, K3, K4, K5 = K[0], K[1], K[2], K[3], K[4], K[5]
+        tau = EPS_RANK * max(1.0, K0[0] + K1[1] + K2[2] + K3[3] + K4[4] + K5[5])
+        rv, Pv, Nv = _psd3((K3[3:6], K4[3:6], K5[3:6]), tau)
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = Pv
         # Kdv Kvv⁺ (rows a, b, c) and the Schur complement S = Kdd − Kdv Kvv⁺ Kvd
         a0 = K0[3] * p00 + K0[4] * p10 + K0[5] * p20
         a1 = K0[3] * p01 + K0[4] * p11 + K0[5] * p21
@@ -589,17 +558,24 @@ class _Blocks:
         sd0 = K0[6] - (a0 * g3 + a1 * g4 + a2 * g5)
         sd1 = K1[6] - (b0 * g3 + b1 * g4 + b2 * g5)
         sd2 = K2[6] - (c0 * g3 + c1 * g4 + c2 * g5)
-        self.rs, self.Ps, self.Ns = _psd3(((s00, s01, s02), (s01, s11, s12), (s02, s12, s22)), self.tau)
-        (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = self.Ps
+        rs, Ps, Ns = _psd3(((s00, s01, s02), (s01, s11, s12), (s02, s12, s22)), tau)
+        (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = Ps
         y0 = -(q00 * sd0 + q01 * sd1 + q02 * sd2)
         y1 = -(q10 * sd0 + q11 * sd1 + q12 * sd2)
         y2 = -(q20 * sd0 + q21 * sd1 + q22 * sd2)
         t0 = g3 + K3[0] * y0 + K3[1] * y1 + K3[2] * y2
         t1 = g4 + K4[0] * y0 + K4[1] * y1 + K4[2] * y2
         t2 = g5 + K5[0] * y0 + K5[1] * y1 + K5[2] * y2
-        self.yd = (y0, y1, y2)
-        self.yv = (-(p00 * t0 + p01 * t1 + p02 * t2), -(p10 * t0 + p11 * t1 + p12 * t2),
-                   -(p20 * t0 + p21 * t1 + p22 * t2))
+        yv = (-(p00 * t0 + p01 * t1 + p02 * t2), -(p10 * t0 + p11 * t1 + p12 * t2), -(p20 * t0 + p21 * t1 + p22 * t2))
+        return _Blocks(rv, Pv, Nv, rs, Ps, Ns, (y0, y1, y2), yv, K)
+
+
+class _Blocks:
+    __slots__ = ("rv", "Pv", "Nv", "rs", "Ps", "Ns", "yd", "yv", "K", "J")
+
+    def __init__(self, rv, Pv, Nv, rs, Ps, Ns, yd, yv, K):
+        self.rv, self.Pv, self.Nv, self.rs, self.Ps, self.Ns = rv, Pv, Nv, rs, Ps, Ns
+        self.yd, self.yv, self.K = yd, yv, K
 
     @property
     def g2(self) -> float:
