@@ -193,12 +193,19 @@ def _psd3(a, tau):
     if c2 > tau * tr:  # the middle one is about c₂ / tr
         # the adjugate of a rank-2 matrix is λ₁λ₂ n nᵀ: its largest column is along the null vector
         n = _unit(_largest_column(c00, c01, c02, c11, c12, c22))
-        P = tuple(tuple((tr * ((i == j) - n[i] * n[j]) - a[i][j]) / c2 for j in range(3)) for i in range(3))
+        n0, n1, n2 = n
+        # written out (a generator per entry cost more than the arithmetic); ``a`` may be symmetric only
+        # to rounding, so each entry reads its own a[i][j]
+        a10, a20, a21 = a[1][0], a[2][0], a[2][1]
+        P = (((tr * (1.0 - n0 * n0) - a00) / c2, (tr * (0.0 - n0 * n1) - a01) / c2, (tr * (0.0 - n0 * n2) - a02) / c2),
+             ((tr * (0.0 - n1 * n0) - a10) / c2, (tr * (1.0 - n1 * n1) - a11) / c2, (tr * (0.0 - n1 * n2) - a12) / c2),
+             ((tr * (0.0 - n2 * n0) - a20) / c2, (tr * (0.0 - n2 * n1) - a21) / c2, (tr * (1.0 - n2 * n2) - a22) / c2))
         return 2, P, [n]
     u = _unit(_largest_column(a00, a01, a02, a11, a12, a22))
-    lam = a00 * u[0] * u[0] + a11 * u[1] * u[1] + a22 * u[2] * u[2] + \
-        2.0 * (a01 * u[0] * u[1] + a02 * u[0] * u[2] + a12 * u[1] * u[2])
-    P = tuple(tuple(u[i] * u[j] / lam for j in range(3)) for i in range(3))
+    u0, u1, u2 = u
+    lam = a00 * u0 * u0 + a11 * u1 * u1 + a22 * u2 * u2 + 2.0 * (a01 * u0 * u1 + a02 * u0 * u2 + a12 * u1 * u2)
+    P = ((u0 * u0 / lam, u0 * u1 / lam, u0 * u2 / lam), (u1 * u0 / lam, u1 * u1 / lam, u1 * u2 / lam),
+         (u2 * u0 / lam, u2 * u1 / lam, u2 * u2 / lam))
     return 1, P, list(_basis(u))
 
 
@@ -294,6 +301,15 @@ def _layout():
 
 
 _SRC, _DST, _COEF, _COEF_L = _layout()  # C[:, DST] = D[:, SRC] (COEF + COEF_L / L)
+# ... as one gather: C = D[:, FROM] (T0 + T1 / L), D's rows ending in a 17th number, 0 (the entries no
+# number feeds take it, times a zero coefficient: +0, as before). The 13 columns of the rows without the
+# bilinear term apart (KEEP: those columns of the 7 × 40 layout).
+_FROM = np.full(280, 16)
+_FROM[_DST] = _SRC
+_T0, _T1 = np.zeros(280), np.zeros(280)
+_T0[_DST], _T1[_DST] = _COEF, _COEF_L
+_KEEP = (np.arange(7)[:, None] * 40 + np.arange(13)).ravel()
+_FROM13, _T0_13, _T1_13 = _FROM[_KEEP], _T0[_KEEP], _T1[_KEEP]
 
 
 class Rows:
@@ -313,19 +329,13 @@ class Rows:
             cz += p[2]
         cx, cy, cz = cx / n, cy / n, cz / n
         self.c = (cx, cy, cz)
-        lo = list(pts[0])
-        hi = list(pts[0])
-        for p in pts + [r.b.point.tolist() for r in rels]:
-            for i in range(3):
-                if p[i] < lo[i]:
-                    lo[i] = p[i]
-                elif p[i] > hi[i]:
-                    hi[i] = p[i]
+        xs, ys, zs = zip(*pts, *[r.b.point.tolist() for r in rels])  # every point's coordinates, by axis
+        lo, hi = (min(xs), min(ys), min(zs)), (max(xs), max(ys), max(zs))
         L = max(10.0, hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])  # the situation's size (mm)
         self.L = L
         size = max(L, -lo[0], -lo[1], -lo[2], hi[0], hi[1], hi[2])
         self.tol = 1e-13 * size  # a row this small is zero (double precision on coordinates of this size)
-        lin, bil = [], []  # rows as (X₁₁ … X₃₃, a, k, m): bilinear ones (m ≠ 0) apart
+        lin, bil = [], []  # rows as (X₁₁ … X₃₃, a, k, m, 0): bilinear ones (m ≠ 0) apart
         # (mover's direction, fixed direction, the signs it may take onto the fixed one)
         pairs: list[tuple[Sequence[float], Sequence[float], tuple[float, ...]]] = []
         points = []
@@ -336,13 +346,13 @@ class Rows:
             d0, d1, d2 = p[0] - cx, p[1] - cy, p[2] - cz
             e0, e1, e2 = e
             lin.append((e0 * d0, e0 * d1, e0 * d2, e1 * d0, e1 * d1, e1 * d2, e2 * d0, e2 * d1, e2 * d2, e0, e1, e2,
-                        e0 * (cx - q[0]) + e1 * (cy - q[1]) + e2 * (cz - q[2]), 0.0, 0.0, 0.0))
+                        e0 * (cx - q[0]) + e1 * (cy - q[1]) + e2 * (cz - q[2]), 0.0, 0.0, 0.0, 0.0))
 
         def moved_direction(e, m, s):
             e0, e1, e2 = L * e[0], L * e[1], L * e[2]
             m0, m1, m2 = m
             lin.append((e0 * m0, e0 * m1, e0 * m2, e1 * m0, e1 * m1, e1 * m2, e2 * m0, e2 * m1, e2 * m2, 0.0, 0.0, 0.0,
-                        -L * s, 0.0, 0.0, 0.0))
+                        -L * s, 0.0, 0.0, 0.0, 0.0))
 
         def moved_carrier(m, p, q):
             if directions_only:
@@ -350,7 +360,7 @@ class Rows:
             w0, w1, w2 = q[0] - cx, q[1] - cy, q[2] - cz
             m0, m1, m2 = m
             bil.append((w0 * m0, w0 * m1, w0 * m2, w1 * m0, w1 * m1, w1 * m2, w2 * m0, w2 * m1, w2 * m2, 0.0, 0.0, 0.0,
-                        -(m0 * (p[0] - cx) + m1 * (p[1] - cy) + m2 * (p[2] - cz)), m0, m1, m2))
+                        -(m0 * (p[0] - cx) + m1 * (p[1] - cy) + m2 * (p[2] - cz)), m0, m1, m2, 0.0))
 
         E = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
         for r in rels:
@@ -430,16 +440,26 @@ class Rows:
         self.pairs = pairs
         self.m1, self.nb = m1, nb = len(lin), len(bil)
         self.m = m = m1 + nb
-        D = np.array(lin + bil, dtype=float).reshape(m, 16)
+        D = np.array(lin + bil, dtype=float).reshape(m, 17)
         self.X = D[:, :9]
         self.k = D[:, 12]
         self.av = D[:m1, 9:12]
         self.Mb = D[m1:, 13:16]
-        C = np.zeros((m, 280))
-        C[:, _DST] = D[:, _SRC] * (_COEF + _COEF_L * (1.0 / L))
-        C = C.reshape(7 * m, 40)
-        self.C = C if nb else np.ascontiguousarray(C[:, :13])
+        if nb:
+            self.C = (D.take(_FROM, axis=1) * (_T0 + _T1 * (1.0 / L))).reshape(7 * m, 40)
+        else:  # no bilinear row: the 13 features (R, v, 1) alone
+            self.C = (D.take(_FROM13, axis=1) * (_T0_13 + _T1_13 * (1.0 / L))).reshape(7 * m, 13)
         self.evals = 0
+        self._pv = None  # translation_pinv's, once asked for
+
+    def translation_pinv(self):
+        """(AᵀA)⁺ (numpy) of the linear rows' translation coefficients A, once a solve: each family of
+        rotations (one per sense of a direction pair) cancels the translation with it."""
+        if self._pv is None:
+            A = self.av
+            Kvv = (A.T @ A).tolist()
+            self._pv = np.array(_psd3(Kvv, EPS_RANK * max(1.0, Kvv[0][0] + Kvv[1][1] + Kvv[2][2]))[1])
+        return self._pv
 
     # -- the rows and their derivatives ------------------------------------------------------------
     def eval(self, q, v):
@@ -447,10 +467,14 @@ class Rows:
         self.evals += 1
         f = _rflat(q)
         vx, vy, vz = v
-        if self.nb:
-            f += [vx, vy, vz, 1.0] + [vx * r for r in f] + [vy * r for r in f] + [vz * r for r in f]
+        if self.nb:  # v ⊗ R written out: three list comprehensions cost more than the 27 products
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = f
+            f += (vx, vy, vz, 1.0,
+                  vx * r0, vx * r1, vx * r2, vx * r3, vx * r4, vx * r5, vx * r6, vx * r7, vx * r8,
+                  vy * r0, vy * r1, vy * r2, vy * r3, vy * r4, vy * r5, vy * r6, vy * r7, vy * r8,
+                  vz * r0, vz * r1, vz * r2, vz * r3, vz * r4, vz * r5, vz * r6, vz * r7, vz * r8)
         else:
-            f += [vx, vy, vz, 1.0]
+            f += (vx, vy, vz, 1.0)
         Jg = (self.C @ np.array(f)).reshape(self.m, 7)
         return Jg, (Jg.T @ Jg).tolist()
 
@@ -725,6 +749,9 @@ class _Local:
 
 # == closed forms ===================================================================================
 
+_I3 = np.eye(3)  # only read (np.eye costs a few µs a call)
+
+
 def _align(d, e):
     """The smallest rotation (numpy) turning unit d onto unit e; a half turn about e × (the world axis
     least aligned with d) when they are opposite."""
@@ -738,7 +765,7 @@ def _align(d, e):
         return 2.0 * np.outer(u, u) - np.eye(3)
     k = (ax[0] / s, ax[1] / s, ax[2] / s)
     K = np.array(((0.0, -k[2], k[1]), (k[2], 0.0, -k[0]), (-k[1], k[0], 0.0)))
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    return _I3 + s * K + (1.0 - c) * (K @ K)
 
 
 def _triad(d1, d2, e1, e2):
@@ -797,12 +824,10 @@ def _family(rows: Rows, d, e):
     def at(phi):
         return M0 + math.sin(phi) * M1 + math.cos(phi) * M2
 
-    smallest = at(math.atan2(tr1, tr2))  # the smallest rotation of the family: tr R(φ) largest
+    phi_smallest = math.atan2(tr1, tr2)  # the smallest rotation of the family: tr R(φ) largest
     if rows.nb == 0:
         A = rows.av
-        Kvv = (A.T @ A).tolist()
-        _, Pv, _ = _psd3(Kvv, EPS_RANK * max(1.0, Kvv[0][0] + Kvv[1][1] + Kvv[2][2]))
-        C = P - A @ (np.array(Pv) @ (A.T @ P))  # the part of the rows no translation can cancel
+        C = P - A @ (rows.translation_pinv() @ (A.T @ P))  # the part of the rows no translation can cancel
         G = (C.T @ C).tolist()
         g11, g12, g22 = G[1][1], G[1][2], G[2][2]
         det = g11 * g22 - g12 * g12
@@ -821,9 +846,10 @@ def _family(rows: Rows, d, e):
                 return []
             phi0, da = math.atan2(al, be), math.acos(max(-1.0, min(1.0, x)))
             return [at(phi0 + da), at(phi0 - da)]
-        return [smallest] if G[0][0] <= tol + 1e-24 * (G[0][0] + 1.0) else []
+        return [at(phi_smallest)] if G[0][0] <= tol + 1e-24 * (G[0][0] + 1.0) else []
     # rows with the bilinear term: the translation's coefficients depend on φ too. When the family's
     # smallest rotation is a solution it is the answer; else scan the circle for the roots
+    smallest = at(phi_smallest)
     if rows.fit(_quat(smallest))[1] <= tol:
         return [smallest]
     phis, S = _CIRCLE  # S: the rows (1, sin φ, cos φ) of the samples
@@ -835,7 +861,7 @@ def _family(rows: Rows, d, e):
     At = A.transpose(0, 2, 1)  # batched products (einsum is slower on arrays this small)
     N = At @ A
     r = At @ b[:, :, None]
-    N += (1e-12 * (N[:, 0, 0] + N[:, 1, 1] + N[:, 2, 2]) + 1e-300)[:, None, None] * np.eye(3)
+    N += (1e-12 * (N[:, 0, 0] + N[:, 1, 1] + N[:, 2, 2]) + 1e-300)[:, None, None] * _I3
     x = np.linalg.solve(N, -r)
     res = (A @ x)[:, :, 0] + b
     res = (res * res).sum(axis=1).tolist()
