@@ -304,6 +304,25 @@ def test_the_grasp_holds_rigidly_under_50_newtons():
     assert dist <= 0.02 and ang <= 0.1, (dist, ang)
 
 
+def test_a_grasped_part_is_held_where_the_model_holds_it(tmp_path):
+    """With no uncertainty, a 30 x 30 x 20 part grasped by its top and lifted 50 mm is in the gripper
+    where the model has it, within 0.02 mm and 0.05°: a part resting on the table does not creep (it
+    used to turn 0.09°/s about the vertical while waiting, and was grasped 0.13 mm and 0.37° off)."""
+    shutil.copy(ROOT / "tests" / "conformance" / "pousse.lmw", tmp_path / "pousse.lmw")
+    path = tmp_path / "prise.lmo"
+    path.write_text('(INIT-GEO "pousse.lmw")\n(SAISIR (r-robot SUR cale.r-prise))\n'
+                    "(REALISER-S (r-robot (TRANSLAT (0 0 -1) 50)))\n", encoding="utf-8")
+    r = compile_program(path, target=None)
+    assert r.ok, r.diagnostics
+    report = execute(r.ir, r.world, Options(), model_dir=tmp_path)
+    assert report.status == "ok", report.failure
+
+    def held(poses):
+        return concat(pose(poses["cale"]), pose(poses["pince"]).inverse())
+    dist, ang = error(held(report.true_final), held(report.model_final))
+    assert dist <= 0.02 and ang <= 0.05, (dist, ang)
+
+
 def test_a_transfer_into_an_obstacle_is_a_failure(tmp_path):
     """A REALISER-S that sends the held cube 10 mm into the wall it touches stops with exit 3 at the
     instruction (before, it ran "ok" with 212 N on the wrist)."""
