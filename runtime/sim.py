@@ -138,9 +138,12 @@ class SimWorld:
         # PyBullet gives a hull an outward collision margin (about 1 mm here), which would close goujon's
         # 0.5 mm clearance; it can be removed from a body's base shape only, not from a link's
         margin = {"collisionMargin": 0.0} if shape == "POLYEDRE" else {}
+        # friction anchors: a contact's friction holds the point where it was made (static friction);
+        # without them a part resting on the table creeps at a steady 0.03 mm/s and turns 0.09°/s about
+        # the vertical (a grasp after a few seconds took it 0.13 mm and 0.37° from where it was put)
         self.p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
                               contactDamping=CONTACT_DAMPING, linearDamping=0.0, angularDamping=0.0,
-                              physicsClientId=self.client, **margin)
+                              frictionAnchor=1, physicsClientId=self.client, **margin)
 
     def _add_solid(self, solid, solid2world: Pose) -> Body:
         """A FIXE solid: one static body per component, each at the solid's pose. A movable solid: one
@@ -220,7 +223,7 @@ class SimWorld:
         for link in range(-1, p.getNumJoints(uid, physicsClientId=cid)):
             if link in sensor_links:
                 p.changeDynamics(uid, link, lateralFriction=FRICTION, contactStiffness=CONTACT_STIFFNESS,
-                                 contactDamping=CONTACT_DAMPING, physicsClientId=cid)
+                                 contactDamping=CONTACT_DAMPING, frictionAnchor=1, physicsClientId=cid)
             else:  # the arm and the fingers do not collide (module docstring)
                 p.setCollisionFilterGroupMask(uid, link, 0, 0, physicsClientId=cid)
         efforts = [jt.effort if math.isfinite(jt.effort) else 300.0 for jt in desc.arm_joints]
