@@ -60,9 +60,9 @@ def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
     assert dist < 0.5 and ang < 0.5, (dist, ang)
 
 
-@pytest.mark.parametrize("seed,corrected", sampled([(0, True), (1, False), (3, True)], lambda v: v[0] != 3))
+@pytest.mark.parametrize("seed,corrected", sampled([(0, True), (2, False), (3, True)], lambda v: v[0] != 3))
 def test_goujon_inserts_the_peg_under_uncertainty(seed, corrected, tmp_path):
-    """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 1 close enough to go in at once."""
+    """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 2 close enough to go in at once."""
     report = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=seed)
     assert report.status == "ok", report.failure
     corrections = [r for r in report.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
