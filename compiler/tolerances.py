@@ -82,8 +82,8 @@ IK_RAD = 1e-5
 #: radians: it keeps the steps bounded near a singularity without slowing them elsewhere
 IK_DAMPING = 1e-6
 
-#: m/s and rad/s: a part moving slower than this is at rest (one resting on a support creeps at
-#: 1e-5 m/s in the simulator)
+#: m/s and rad/s: a part moving slower than this is at rest (one resting on a support does not
+#: creep in the simulator: its contacts have friction anchors)
 REST_M_S = 1e-4
 REST_RAD_S = 1e-3
 

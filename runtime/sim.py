@@ -273,9 +273,9 @@ class SimWorld:
 
     def settle(self, names, *, first: int = 50, at_most: int = 500, chunk: int = 25) -> None:
         """``first`` steps, then more (``chunk`` at a time, ``at_most`` in all) until the solids ``names``
-        are at rest: below 0.1 mm/s and 1e-3 rad/s (a part resting on a support creeps at 0.01 mm/s in
-        PyBullet). A part put down onto its support from above falls, then rises out of the contact's
-        penetration for about a third of a second."""
+        are at rest: below 0.1 mm/s and 1e-3 rad/s (with friction anchors a part resting on a support
+        does not creep). A part put down onto its support from above falls, then rises out of the
+        contact's penetration for about a third of a second."""
         self.step(first)
         done = first
         while done < at_most and not all(self._at_rest(name) for name in names):
