@@ -1,6 +1,7 @@
 """What is compiled is what runs: the LM a program compiles to and its IR, each run from its file on the
 same seed and uncertainty, end the same way — the same outcome, failing at the same source line, and the
-true poses of every solid and of the tool within 0.2 mm and 0.2° (docs/lm.md).
+true poses of every solid and of the tool within 0.2 mm and 0.2° (docs/lm.md; a solid released
+where it cannot rest is compared by the commands that moved it, ``FALLING``).
 
 A representative set runs in the default suite; ``-m slow`` runs every example on several seeds, the
 programs of ``tests/conformance/`` (a turned and tilted corner, a box that is not a cube, a turned plate
@@ -50,14 +51,29 @@ def run_both(program: Path, tmp_path: Path, *, world: Path | None = None, **opti
     return reports["ir"], reports["lm"]
 
 
+#: solids released where they cannot rest (docs/runtime.md, "Known limits": figure-3-4's bar falls off the
+#: inclined edge, about 100 mm and 90° from the model): where a fall ends depends on the smallest
+#: differences (the two files' numbers agree to 1e-10; with the friction anchors' stick and slip the IR and
+#: LM runs end 0.04–0.21 mm and 0.30–0.34° apart). Their commands are compared instead: the tool's trace
+#: (time and wrist wrench at every control step) is the same, and the solid within FALLEN_MM / FALLEN_DEG.
+FALLING = {"figure-3-4": {"A"}}
+FALLEN_MM, FALLEN_DEG = 2.0, 2.0
+
+
 def assert_conform(ir, lm) -> None:
     assert (ir.status, ir.input, lm.input) == (lm.status, "ir", "lm"), (ir.failure, lm.failure)
     if ir.status != "ok":  # the same source line: the IR node's, the LM's ECHEC (or its --emit-src mark)
         assert ir.failure["line"] == lm.failure.get("source_line"), (ir.failure, lm.failure)
     assert set(ir.true_final) == set(lm.true_final)
+    falling = FALLING.get(ir.program, set())
+    if falling:  # the same (time, wrench) at every control step; the lines are each file's own
+        assert [(r[0],) + tuple(r[2:]) for r in ir.trace] == [(r[0],) + tuple(r[2:]) for r in lm.trace]
     for name, pose in ir.true_final.items():
         dist, ang = pose_error(pose, lm.true_final[name])
-        assert dist <= POS_MM and ang <= ANG_DEG, (name, dist, ang)
+        if name in falling:
+            assert dist <= FALLEN_MM and ang <= FALLEN_DEG, (name, dist, ang)
+        else:
+            assert dist <= POS_MM and ang <= ANG_DEG, (name, dist, ang)
 
 
 REPRESENTATIVE = sampled([  # the last in the default suite (goujon: the test below); all and more under -m slow
@@ -122,7 +138,8 @@ def test_every_program_conforms(program, seed, tmp_path):
 @pytest.mark.parametrize("seed", range(12))
 def test_random_programs_conform_or_are_refused(seed, tmp_path):
     """Whatever the IR runs, the LM runs the same way — or the compiler refused it: E901/E903 (the LM
-    cannot say it) or a static check (E951–E953: it would fail on the robot)."""
+    cannot say it), E907/E908 (a contact kept that the new one breaks, or that is not made) or a static
+    check (E951–E955: it would fail on the robot)."""
     from test_lower_fuzz import STATIC, WORLD, program
 
     path = tmp_path / "p.lmo"
@@ -130,7 +147,8 @@ def test_random_programs_conform_or_are_refused(seed, tmp_path):
     path.write_text(f'(INIT-GEO "{WORLD.name}")\n' + program(seed), encoding="utf-8")
     r = compile_program(path, target="lm")
     if not r.ok:
-        assert {d.code for d in r.diagnostics if d.is_error} <= {"E901", "E903", *STATIC}, r.diagnostics
+        assert {d.code for d in r.diagnostics if d.is_error} <= {"E901", "E903", "E907", "E908", *STATIC}, \
+            r.diagnostics
         pytest.skip("the compiler refuses this one")
     ir, lm = run_both(path, tmp_path, uncertainty=(1.0, 1.0), seed=seed)
     assert_conform(ir, lm)

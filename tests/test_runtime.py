@@ -60,9 +60,9 @@ def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
     assert dist < 0.5 and ang < 0.5, (dist, ang)
 
 
-@pytest.mark.parametrize("seed,corrected", sampled([(0, True), (1, False), (3, True)], lambda v: v[0] != 3))
+@pytest.mark.parametrize("seed,corrected", sampled([(0, True), (2, False), (3, True)], lambda v: v[0] != 3))
 def test_goujon_inserts_the_peg_under_uncertainty(seed, corrected, tmp_path):
-    """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 1 close enough to go in at once."""
+    """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 2 close enough to go in at once."""
     report = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=seed)
     assert report.status == "ok", report.failure
     corrections = [r for r in report.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
@@ -302,6 +302,25 @@ def test_the_grasp_holds_rigidly_under_50_newtons():
     assert ex.ctl.wrench[0] > 50
     dist, ang = error(before, held())
     assert dist <= 0.02 and ang <= 0.1, (dist, ang)
+
+
+def test_a_grasped_part_is_held_where_the_model_holds_it(tmp_path):
+    """With no uncertainty, a 30 x 30 x 20 part grasped by its top and lifted 50 mm is in the gripper
+    where the model has it, within 0.02 mm and 0.05°: a part resting on the table does not creep (it
+    used to turn 0.09°/s about the vertical while waiting, and was grasped 0.13 mm and 0.37° off)."""
+    shutil.copy(ROOT / "tests" / "conformance" / "pousse.lmw", tmp_path / "pousse.lmw")
+    path = tmp_path / "prise.lmo"
+    path.write_text('(INIT-GEO "pousse.lmw")\n(SAISIR (r-robot SUR cale.r-prise))\n'
+                    "(REALISER-S (r-robot (TRANSLAT (0 0 -1) 50)))\n", encoding="utf-8")
+    r = compile_program(path, target=None)
+    assert r.ok, r.diagnostics
+    report = execute(r.ir, r.world, Options(), model_dir=tmp_path)
+    assert report.status == "ok", report.failure
+
+    def held(poses):
+        return concat(pose(poses["cale"]), pose(poses["pince"]).inverse())
+    dist, ang = error(held(report.true_final), held(report.model_final))
+    assert dist <= 0.02 and ang <= 0.05, (dist, ang)
 
 
 def test_a_transfer_into_an_obstacle_is_a_failure(tmp_path):
