@@ -249,7 +249,8 @@ def _kept_made(cx: Lowering, kept: list[Rel]) -> bool:
     loose = []
     for r in kept:
         res = relation_residual(r)
-        if res.distance > cx.inc_mm + SAME_MM or res.angle > math.radians(cx.inc_deg) + SMALL_ROTATION_RAD:
+        apart = res.distance > cx.inc_mm + SAME_MM and _gap(r) > 0.0  # into the face: a collision (E952)
+        if apart or res.angle > math.radians(cx.inc_deg) + SMALL_ROTATION_RAD:
             loose.append((r, res))
     if not loose:
         return True
@@ -261,6 +262,16 @@ def _kept_made(cx: Lowering, kept: list[Rel]) -> bool:
                           f"instruction starts (INCERTITUDE: {cx.inc_mm:g} mm, {cx.inc_deg:g}°)" for r, x in loose],
                    help="make the contact first (a REALISER-C), then keep it")
     return False
+
+
+def _gap(r: Rel) -> float:
+    """How far the feature is outside a kept contact's face (mm; negative: into it), along the face's
+    outward normal; +inf for a relation without a face."""
+    if r.type in ("point-plane", "line-plane", "plane-plane") and r.b.direction is not None:
+        return float(np.dot(r.b.direction, r.a.point - r.b.point))
+    if r.type in ("plane-point", "plane-line") and r.a.direction is not None:
+        return float(np.dot(r.a.direction, r.b.point - r.a.point))
+    return math.inf
 
 
 def _within_uncertainty(cx: Lowering, ins: ast.RealiserC, sol: Solution) -> bool:
