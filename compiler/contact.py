@@ -41,7 +41,7 @@ import numpy as np
 
 from .geometry import Pose, axis_angle_to_matrix, concat, reject, slid_moves
 from .nearest import Rows, quaternion
-from .solve import Geo, Motion, Rel, relation_residual
+from .solve import Geo, Motion, Rel, Residual, relation_residual
 from .tolerances import REACHED, SAME_DIRECTION, SAME_MM, UNDERFLOW, ZERO
 
 #: the thesis's contact values (§4.3.1 examples, §2.4.2), the IR's and the LM's (lm_dialect) alike
@@ -86,7 +86,8 @@ def _normal_basis(d: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(d, u)])
 
 
-def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions, within=None) -> Motion | None:
+def reached(rels: list[Rel], R: np.ndarray, centre: np.ndarray, directions,
+            within: list[Residual] | None = None) -> Motion | None:
     """The motion ``x ↦ R (x − centre) + centre + t`` with ``t`` in the span of ``directions`` (world,
     after the rotation) that makes every relation hold, the smallest such ``t``; None if none does.
     ``within``: residuals (one per relation) each may keep — relations that hold together only within

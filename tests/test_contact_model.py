@@ -74,14 +74,20 @@ def test_an_oblique_push_moves_along_its_direction_and_what_is_stacked_follows()
     assert compile_program(CONF / "pousse-oblique.lmo", target="lm").ok  # and LM says it
 
 
-def test_several_contact_relations_are_sought_in_turn(tmp_path):
-    """((face-F1 SUR face-B1) (face-F2 SUR face-B2)): the floor, then the wall keeping the floor."""
-    path = tmp_path / "deux.lmo"
+def above_the_corner(tmp_path: Path, *contacts: str) -> Path:
+    """A program on Annexe A's world: the cube grasped and carried above the corner (r1), then
+    ``contacts``, one instruction a line."""
     shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
+    path = tmp_path / "p.lmo"
     path.write_text('(INIT-GEO "annexe-a.lmw")\n'
                     "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
-                    "(REALISER-S (r-robot SUR r1))\n(REALISER-C ((face-F1 SUR face-B1) (face-F2 SUR face-B2)))\n",
-                    encoding="utf-8")
+                    "(REALISER-S (r-robot SUR r1))\n" + "".join(c + "\n" for c in contacts), encoding="utf-8")
+    return path
+
+
+def test_several_contact_relations_are_sought_in_turn(tmp_path):
+    """((face-F1 SUR face-B1) (face-F2 SUR face-B2)): the floor, then the wall keeping the floor."""
+    path = above_the_corner(tmp_path, "(REALISER-C ((face-F1 SUR face-B1) (face-F2 SUR face-B2)))")
     ir = ir_of(path)
     contacts = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"]
     assert [(c["line"], [m["relation"] for m in c["maintained"]]) for c in contacts] == [
@@ -91,12 +97,8 @@ def test_several_contact_relations_are_sought_in_turn(tmp_path):
 
 
 def test_a_contact_the_kept_ones_forbid_is_an_error(tmp_path):
-    path = tmp_path / "p.lmo"
-    shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
-    path.write_text('(INIT-GEO "annexe-a.lmw")\n'
-                    "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
-                    "(REALISER-S (r-robot SUR r1))\n(REALISER-C (face-F1 SUR face-B1))\n"
-                    "(REALISER-C (face-F3 SUR face-B1) (MAINTENIR (face-F1 SUR face-B1)))\n", encoding="utf-8")
+    path = above_the_corner(tmp_path, "(REALISER-C (face-F1 SUR face-B1))",
+                            "(REALISER-C (face-F3 SUR face-B1) (MAINTENIR (face-F1 SUR face-B1)))")
     r = compile_program(path, target="ir")
     (d,) = [d for d in r.diagnostics if d.is_error]
     assert d.code == "E907" and d.span.line == 6 and [lab.span.text for lab in d.labels] == ["(face-F1 SUR face-B1)"]
@@ -129,20 +131,14 @@ def test_a_kept_contact_broken_within_the_uncertainty_is_not_an_error(tmp_path, 
 def test_keeping_a_contact_that_is_not_made_is_an_error(tmp_path):
     """MAINTENIR keeps contacts already made (thesis §4.3.2): keeping F1 on the floor while the cube is
     still 110 mm above it cannot be done (before, it compiled, and the run stopped: no contact)."""
-    path = tmp_path / "p.lmo"
-    shutil.copy(EXAMPLES / "annexe-a" / "annexe-a.lmw", tmp_path / "annexe-a.lmw")
-    path.write_text('(INIT-GEO "annexe-a.lmw")\n'
-                    "(REALISER-S (r-robot SUR r0) (VIA (c0 c1 c2 c3)))\n(SAISIR (r-robot SUR r-prise0))\n"
-                    "(REALISER-S (r-robot SUR r1))\n"
-                    "(REALISER-C (face-F2 SUR face-B2) (MAINTENIR (face-F1 SUR face-B1)))\n", encoding="utf-8")
-    r = compile_program(path, target="ir")
+    keep = "(REALISER-C (face-F2 SUR face-B2) (MAINTENIR (face-F1 SUR face-B1)))"
+    r = compile_program(above_the_corner(tmp_path, keep), target="ir")
     (d,) = [d for d in r.diagnostics if d.is_error]
     assert d.code == "E908" and d.span.line == 5 and d.span.text == "(face-F1 SUR face-B1)"
     assert "not made" in d.message and r.output is None
     # made first, it may be kept
-    path.write_text(path.read_text(encoding="utf-8").replace(
-        "(REALISER-C (face-F2", "(REALISER-C (face-F1 SUR face-B1))\n(REALISER-C (face-F2"), encoding="utf-8")
-    assert not [d for d in compile_program(path, target="ir").diagnostics if d.is_error]
+    made = above_the_corner(tmp_path, "(REALISER-C (face-F1 SUR face-B1))", keep)
+    assert not [d for d in compile_program(made, target="ir").diagnostics if d.is_error]
 
 
 def test_the_prism_seats_in_simulation_as_the_model_says(tmp_path):

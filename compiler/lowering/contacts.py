@@ -18,9 +18,9 @@ import numpy as np
 from .. import ast, codes, contact, ir
 from ..arm import CART_STEP_DEG, CART_STEP_MM, pose_steps, slerp_poses
 from ..diagnostics import Label
-from ..source import Span
 from ..geometry import Pose, axis_angle_to_matrix, concat, normalize
-from ..solve import Motion, Rel, Solution, relation_residual, solve
+from ..solve import Motion, Rel, Residual, Solution, relation_residual, solve
+from ..source import Span
 from ..tolerances import SAME_MM, SMALL_ROTATION_RAD
 from ..world import Feature
 from .context import EPS, FORCE, MOMENT, SPEED_APPROACH, Lowering, Unknown
@@ -217,21 +217,16 @@ def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *,
                                 "of a model saved by another session)")
             cx.model.forget_mover()
             return None
-        if approach and cx.guarded_path():
+        if approach:
+            guarded = bool(cx.guarded_path())
+            where = (", wherever the guard of the move before stopped it: the contact's parameters are computed "
+                     "from that move's target, its range covers the whole guarded move," if guarded else
+                     ": the contact's parameters are computed from its last known pose,")
             cx.diags.warning(codes.CONTACT_FROM_LAST_POSE,
-                             "the mover's pose is known only at run time here, wherever the guard of the "
-                             "move before stopped it: the contact's parameters are computed from that move's "
-                             "target, its range covers the whole guarded move, and the contact is sought from "
-                             "where the robot is, with no approach move", ins.span,
-                             help="precede the REALISER-C with a REALISER-S that fixes the pose, or test "
-                                  "(GARDE-ACTIVE) first")
-        elif approach:
-            cx.diags.warning(codes.CONTACT_FROM_LAST_POSE,
-                             "the mover's pose is known only at run time here: the contact's "
-                             "parameters are computed from its last known pose, and the contact is sought from "
-                             "where the robot is, with no approach move", ins.span,
-                             help="precede the REALISER-C with a REALISER-S that fixes the pose, or keep the "
-                                  "corrections before it small")
+                             f"the mover's pose is known only at run time here{where} and the contact is sought "
+                             "from where the robot is, with no approach move", ins.span,
+                             help="precede the REALISER-C with a REALISER-S that fixes the pose, or "
+                                  + ("test (GARDE-ACTIVE) first" if guarded else "keep the corrections before it small"))
         return found[0], found[1], cx.hint, False
 
 
@@ -243,14 +238,19 @@ def _contact_rels(cx: Lowering, contact_sit, keep, before: list, *,
     return rels, kept
 
 
+def _off(cx: Lowering, res: Residual) -> tuple[bool, bool]:
+    """(the distance, the angle) of a residual beyond the world's INCERTITUDE."""
+    return res.distance > cx.inc_mm + SAME_MM, res.angle > math.radians(cx.inc_deg) + SMALL_ROTATION_RAD
+
+
 def _kept_made(cx: Lowering, kept: list[Rel]) -> bool:
     """MAINTENIR keeps contacts already made (thesis §4.3.2: the robot keeps them while it makes the new
     one): each must hold where the instruction starts, within the world's INCERTITUDE (E908 otherwise)."""
     loose = []
     for r in kept:
         res = relation_residual(r)
-        apart = res.distance > cx.inc_mm + SAME_MM and _gap(r) > 0.0  # into the face: a collision (E952)
-        if apart or res.angle > math.radians(cx.inc_deg) + SMALL_ROTATION_RAD:
+        far, turned = _off(cx, res)
+        if (far and _gap(r) > 0.0) or turned:  # pushed into the face: the transfer's collision (E952)
             loose.append((r, res))
     if not loose:
         return True
@@ -278,16 +278,13 @@ def _within_uncertainty(cx: Lowering, ins: ast.RealiserC, sol: Solution) -> bool
     """The new contact and the kept ones cannot all hold exactly: when the solver's nearest compromise
     keeps each within the world's INCERTITUDE, the cell may well be so (a stop leaning 0.1°): the model
     takes that compromise (W008); beyond it, the new contact breaks a kept one (E907)."""
-    tol_rad = math.radians(cx.inc_deg) + SMALL_ROTATION_RAD
-    if any(r.distance > cx.inc_mm + SAME_MM or r.angle > tol_rad for r in sol.residuals):
+    if any(any(_off(cx, r)) for r in sol.residuals):
         return False
-    worst = max(sol.residuals, key=lambda r: (r.angle / tol_rad, r.distance / (cx.inc_mm + SAME_MM)))
     cx.diags.warning(codes.CONTACTS_WITHIN_UNCERTAINTY,
                      "this contact and the contacts kept hold together only within the world's INCERTITUDE: "
                      "the model takes the pose nearest to all of them", ins.span,
                      notes=[f"{r.relation} is off by {r.distance:.3f} mm and {math.degrees(r.angle):.3f}°"
-                            for r in sol.residuals if not r.ok] or
-                           [f"{worst.relation} is off by {worst.distance:.3f} mm and {math.degrees(worst.angle):.3f}°"],
+                            for r in sol.residuals if not r.ok],
                      help="if the faces should meet exactly, check their poses in the world file")
     return True
 
