@@ -295,6 +295,8 @@ class Contact(Motion):
     suivant: bool = False
     guards: tuple = ()  # GARDE: the primitive stops when one of these contacts is made (Guard)
     normal: np.ndarray | None = None  # the contact's plane, seen from the tool (unit, away): kept contacts slide on it
+    places: tuple = ()  # the solid of the contact's fixed side whose model the contact places (§4.3.2: TR1)
+    tool_in_fixed: Pose | None = None  # where the contact leaves the tool, in that solid's frame
 
 
 @dataclass(frozen=True, eq=False)
@@ -463,6 +465,8 @@ def verify(program: Program) -> None:
                 raise IRError(f"{where}: direction not unit")
             if n.kind == "line-plane" and n.irot not in range(1, 7):
                 raise IRError(f"{where}: irot {n.irot}")
+            if n.places and (len(n.places) != 1 or n.places[0] not in names or n.tool_in_fixed is None):
+                raise IRError(f"{where}: a contact places one known solid, with the tool's pose in it")
         if isinstance(n, Correct) and any(c not in names for c in n.corrects):
             raise IRError(f"{where}: CORRIGER corrects an unknown solid {n.corrects}")
         if isinstance(n, Gripper) and n.action not in ("OUVRIR", "FERMER"):
@@ -600,9 +604,10 @@ def _node(n: Node, indent: int) -> list[str]:
         keep = ""
         if n.maintained:
             keep = " keep " + ",".join(f"{SENSORS[m.sensor]}:{_num(m.threshold)}" for m in n.maintained)
+        places = f" places {','.join(n.places)}" if n.places else ""
         return [f"{head} {n.kind} dir {_vec(n.direction)} sensor {SENSORS[n.sensor]} threshold {_num(n.threshold)} "
                 f"dismax {_num(n.dis_max)} eps {_num(n.eps)}{extra}{rot} frame {_vec(n.rotation_frame)}{keep}"
-                f"{line}{_solved(n)}"]
+                f"{places}{line}{_solved(n)}"]
     if isinstance(n, Effort):
         conds = ",".join(f"{SENSORS[s]}>{format_expr(v)}" for s, v in n.conditions)
         return [f"{head} dir {_vec(n.direction)} {conds} dismax {_num(n.dis_max)}{line}"]

@@ -6,7 +6,9 @@
 - The run-time model (thesis §2.1) is a :class:`lmobj.compiler.model.Model`: the tool's pose is the
   *measured* one at every reading, so the held object's model follows the robot (its grasp is the
   model's, taken at LIER); solids that do not move keep their model pose, except those a ``Correct``
-  node names (``corrects``): their model moves with the correction (the sensor found them there).
+  node names (``corrects``): their model moves with the correction (the sensor found them there),
+  and the one a ``Contact`` places once made (``places``): the tool is, in that solid's frame, where the
+  compiler's model leaves it (§4.3.2 step 1).
   VRF-SITUATION, run-time solves and the history are computed on it; an absolute target ``anchor``-ed
   to a solid follows that solid's model.
 - Every node is one or a few of the controller's instructions, the same the LM program of the node
@@ -325,6 +327,9 @@ class Executor:
             self._stopped(n.guards, stop.fired)
             return
         self._stopped(n.guards, None)
+        for name in n.places:  # §4.3.2: the contact is made; its fixed side is where the tool found it
+            assert n.tool_in_fixed is not None  # ir.verify
+            self.model.poses[name.lower()] = concat(n.tool_in_fixed.inverse(), self.ctl.measured_tool())
 
     def x_Effort(self, n: ir.Effort) -> None:
         conditions = [(s, float(self.value(v))) for s, v in n.conditions]

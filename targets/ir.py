@@ -141,6 +141,8 @@ def node(n: ir.Node) -> JSON:
             "guards": [guard(g) for g in n.guards]})
         if n.normal is not None:
             out["normal"] = _v(n.normal)
+        if n.places:
+            out.update({"places": list(n.places), "tool_in_fixed": pose(n.tool_in_fixed)})
     elif isinstance(n, ir.Effort):
         out.update({"direction": _v(n.direction), "dis_max": n.dis_max,
                     "conditions": [{"sensor": ir.SENSORS[s], "above": expr(v)} for s, v in n.conditions]})
@@ -423,7 +425,9 @@ class _Reader:
                 rotation_point=None if rot is None else self.vec(rot["point"]),
                 maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]),
                 guards=tuple(self.guard(g) for g in d.get("guards", [])),
-                normal=None if d.get("normal") is None else self.unit(d["normal"]), **kw)
+                normal=None if d.get("normal") is None else self.unit(d["normal"]),
+                places=tuple(str(c) for c in d.get("places", [])), tool_in_fixed=self.pose(d.get("tool_in_fixed")),
+                **kw)
         if kind == "Effort":
             return ir.Effort(direction=self.vec(d["direction"]), dis_max=self.num(d["dis_max"]), conditions=tuple(
                 (self.sensor(c["sensor"]), self.expr(c["above"])) for c in d["conditions"]), **kw)

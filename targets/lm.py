@@ -9,7 +9,8 @@ the same controller instructions, in the same order, with the same parameters. I
   start of every branch and loop body and after every ``SI`` and ``TANTQUE``;
 - a ``CORRIGER`` that corrects the model of its fixed side writes that correction (``f := ROBOT *
   (INVERSE(avant) * f)``), and absolute targets on a corrected solid are written relative to its frame
-  (``DEPLACER ROBOT A f * t``), so that they follow it;
+  (``DEPLACER ROBOT A f * t``), so that they follow it; a contact that places its fixed side's model
+  writes ``f := ROBOT * t`` after the contact function;
 - maintained plane and line contacts turn about the rotation frame the IR gives, like the free ones.
 
 Where LM cannot say what the IR does the target refuses with a diagnostic: E901 for a run-time solve,
@@ -400,6 +401,10 @@ class _Writer:
         if armed:
             self.say(f"{self.guard_var()} := (iret = 2) ;")
         self.check(n, f"contact {n.solved.residuals[0][0] if n.solved and n.solved.residuals else n.kind}")
+        for name in n.places:  # the contact is made: its fixed side is where the tool found it
+            assert n.tool_in_fixed is not None  # ir.verify
+            placed = f"{self.solid(name)} := ROBOT * {transform(n.tool_in_fixed.inverse())}"
+            self.say(f"SI iret = 1 ALORS {placed} FINSI ;" if armed else f"{placed} ;")
 
     def n_Effort(self, n: ir.Effort) -> None:
         self.max_table = max(self.max_table, len(n.conditions))

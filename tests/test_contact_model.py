@@ -74,6 +74,30 @@ def test_an_oblique_push_moves_along_its_direction_and_what_is_stacked_follows()
     assert compile_program(CONF / "pousse-oblique.lmo", target="lm").ok  # and LM says it
 
 
+def test_a_contact_places_its_fixed_side_and_targets_on_it_follow():
+    """§4.3.2 step 1 at run time: each contact of Annexe A names the corner it places (``places``) with
+    the tool's pose in the corner where the model leaves it; the move away after the release is written
+    relative to the corner (``anchor``); the LM says the same (``coin := ROBOT * t`` after each contact
+    function). The oblique push places nothing: where it ends is known only at run time."""
+    from lmobj.compiler.geometry import Pose
+
+    ir = ir_of(EXAMPLES / "annexe-a" / "simplifie.lmo")
+    contacts = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"]
+    assert [c["places"] for c in contacts] == [["coin"]] * 3
+    coin = ir["solids"]["coin"]
+    coin = Pose.from_quaternion(coin["quaternion"], coin["position"])
+    for c in contacts:
+        tool = Pose.from_quaternion(c["model_after"]["pince"]["quaternion"], c["model_after"]["pince"]["position"])
+        placed = Pose.from_quaternion(c["tool_in_fixed"]["quaternion"], c["tool_in_fixed"]["position"])
+        assert np.allclose(placed.matrix(), np.linalg.inv(coin.matrix()) @ tool.matrix(), atol=1e-8)
+    away = [n for n in nodes(ir["instructions"]) if n["node"] == "MoveFrame"][-1]
+    assert away["anchor"] == "coin"
+    lm = compile_program(EXAMPLES / "annexe-a" / "simplifie.lmo", target="lm").output
+    assert lm.count("coin := ROBOT * ") == 3
+    push = ir_of(CONF / "pousse-oblique.lmo")
+    assert [n.get("places") for n in nodes(push["instructions"]) if n["node"] == "Contact"][1] is None
+
+
 def above_the_corner(tmp_path: Path, *contacts: str) -> Path:
     """A program on Annexe A's world: the cube grasped and carried above the corner (r1), then
     ``contacts``, one instruction a line."""

@@ -444,3 +444,17 @@ def test_a_transfer_that_pushes_a_loose_part_fails(tmp_path, target):
     assert report.status == "failed", report.true_final["gene"]
     assert report.failure.get("source_line", report.failure["line"]) == 4
     assert "the transfer moved `gene`" in report.failure["message"]
+
+
+def test_a_contact_places_the_model_of_what_it_touched(tmp_path):
+    """§4.3.2 step 1: once made, the contact holds in the model too. The corner is 1.5 mm lower and 0.8 mm
+    further along x than the model says; the three contacts find it, so the corner's run-time model is
+    where the corner really is, up to how far the 15 N contacts press into it (0.22 mm; before, it stayed
+    where the world file puts it, 1.7 mm off), and the move away after the release follows it."""
+    report = run(EX / "annexe-a" / "simplifie.lmo", tmp_path, displace=(("coin", (0.8, 0.0, -1.5)),))
+    assert report.status == "ok", report.failure
+    dist, ang = error(pose(report.model_final["coin"]), pose(report.true_final["coin"]))
+    assert dist < 0.3 and ang < 0.1, (dist, ang)
+    away = pose(report.true_final["pince"]).t - pose(report.true_final["coin"]).t
+    nominal = np.array([461.95345, -124.365745, 150.0]) - np.array([450.0, -150.0, 10.0])  # r3 from the corner
+    assert np.linalg.norm(away - nominal) < 0.4, away - nominal  # nominal r3: 1.7 mm off

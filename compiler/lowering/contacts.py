@@ -137,6 +137,7 @@ class Primitive:
     guards: tuple = ()  # GARDE's
     normal: np.ndarray | None = None  # the contact's plane seen from ``start`` (with contacts to keep)
     path: tuple = ()  # the guarded move the primitive may start anywhere on (its poses: start, VIA, end)
+    fixed: str | None = None  # the solid of the contact's fixed side
 
 
 def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, approach: bool) -> list:
@@ -187,8 +188,9 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     else:
         start, rest = tool0, None
     normal = contact.plane_seen(rel, tool0)[0] if kept_triples else None  # direct: ``start`` is ``tool0``
+    fixed = cx.owner(list(cx.sides(ins.contact))[index][2])
     out.append(primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
-                                            known, rest, garde, normal, path)))
+                                            known, rest, garde, normal, path, fixed)))
     return out
 
 
@@ -350,12 +352,28 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
     assert normal is not None  # the plane's: a contact relates a plane (a face) with something
     oblique = p.rotation is None and contact.oblique(start.R @ sought, normal)
     solved = _update_model(cx, p, motion, rest, oblique)
+    places = _places(cx, p.fixed)
     return ir.Contact(kind=contact.PRIMITIVE_KIND[rel.type], direction=seek, axis=k_axis, sensor=k_axis,
                       threshold=threshold, dis_max=dis_max, eps=EPS, irot=contact.irot(rel, a_start, start, k_axis),
                       rotation_frame=rotation_frame, rotation=rot_axis, rotation_point=rot_point,
                       moment_limit=MOMENT, maintained=p.maintained, suivant=ins.suivant is not None,
                       guards=p.guards, normal=p.normal, mover=cx.mover_names(), solved=solved,
-                      model_after=cx.model_after() if cx.model.tool is not None else None, **cx.kw(ins))
+                      model_after=cx.model_after() if cx.model.tool is not None else None, **places, **cx.kw(ins))
+
+
+def _places(cx: Lowering, fixed: str | None) -> dict:
+    """§4.3.2 step 1: TR1 updates the model once the contact is made. The mover's pose is measured at
+    run time, so the contact places the model of its fixed side: the tool is, in that solid's frame,
+    where the contact leaves it here (``tool_in_fixed``). Only when that pose is known now (not after
+    an oblique push, whose end depends on where the contact is found); the solid's pose here becomes
+    its last known one, and absolute targets on it follow it (``anchor``)."""
+    if fixed is None or fixed in cx.model.mover_keys() or cx.model.tool is None or cx.model.mover_floating:
+        return {}
+    pose = cx.model.pose(fixed)
+    if pose is None:
+        return {}
+    cx.model.floating = cx.model.floating | {fixed}
+    return {"places": (cx.model.names[fixed],), "tool_in_fixed": concat(cx.model.tool, pose.inverse())}
 
 
 def _starts(start: Pose, path: tuple) -> list[Pose]:
