@@ -95,11 +95,10 @@ def reach(cx: Lowering, sit, ins, *, speed: float, mode: str, via=None, garde=No
                              speed=speed, via=via_poses, guards=guards, target_frame=frames[1][0],
                              target_frame_pose=frames[1][1], mover=cx.mover_names(),
                              solved=cx.solved(sol), model_after=cx.model_after(), **anchor, **kw)]
-    if cx.fixed_keys(sit) & cx.model.floating and not via_poses:
-        # on a solid the run may find elsewhere: a move relative to the model's pose would not follow it
-        cx.hint = tool
-        return [_reach_absolute(cx, sit, kw, speed, mode, garde_sit)]
-    if via_poses:  # LM's DEPLACER r A r2 VIA …: an absolute target
+    if via_poses or cx.fixed_keys(sit) & cx.model.floating:
+        # an absolute target (LM's DEPLACER r A r2 VIA …); on a solid the run may find elsewhere (placed by
+        # a contact, corrected) it follows that solid's model: the contact or the correction left the
+        # mover, relative to it, where the model says, so this is the pose a run-time solve would find
         anchor = _anchor(cx, sit)
         cx.model.move(sol.motion.pose())
         return [ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, via=via_poses, guards=guards,
