@@ -208,6 +208,6 @@ def test_goujon_campaign_is_the_same_with_one_or_two_processes(tmp_path):
         out = tmp_path / f"r{jobs}.json"
         r = lmobj("run", str(EXAMPLES / "goujon" / "goujon.lmo"), "--trials", "6", "--seed", "10", "--uncertainty",
                   "1,1", "--jobs", jobs, "--report", str(out))
-        assert r.returncode in (0, 3), r.stderr  # 3: a trial failed (seed 10's loop runs out), the same in both
+        assert r.returncode == 0, r.stderr  # seeds 10-15 all insert the peg
         reports.append(json.loads(out.read_text()))
     assert without_wall_times(reports[0]) == without_wall_times(reports[1])

@@ -104,10 +104,11 @@ def test_goujon_lm_loop_converges_under_uncertainty_as_the_ir_does(tmp_path):
 
 
 def test_the_two_artifacts_command_the_same_setpoints(tmp_path):
-    """Seed 4 runs goujon's loop through seven corrections; the LM computes the plate's corrected frame
-    and the targets on it by its own products, one ulp away from the IR executor's. Unrounded, that
-    ulp grew to 0.30 mm / 0.32° at the end; at the controller's setpoint resolution both run alike."""
-    ir, lm = run_both(EXAMPLES / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=4)
+    """Seed 1 runs goujon's loop through eight corrections; the LM computes the plate's corrected frame
+    (by the touch, then by each correction) and the targets on it by its own products, one ulp away from
+    the IR executor's. Unrounded, that ulp grew to 0.30 mm / 0.32° at the end; at the controller's
+    setpoint resolution both run alike."""
+    ir, lm = run_both(EXAMPLES / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=1)
     assert ir.status == lm.status == "ok", (ir.failure, lm.failure)
     assert sum(r.instr == "CORRIGER" for r in ir.instructions) >= 5
     for name, pose in ir.true_final.items():

@@ -458,3 +458,17 @@ def test_a_contact_places_the_model_of_what_it_touched(tmp_path):
     away = pose(report.true_final["pince"]).t - pose(report.true_final["coin"]).t
     nominal = np.array([461.95345, -124.365745, 150.0]) - np.array([450.0, -150.0, 10.0])  # r3 from the corner
     assert np.linalg.norm(away - nominal) < 0.4, away - nominal  # nominal r3: 1.7 mm off
+
+
+def test_goujon_finds_a_raised_plate_by_touching_it(tmp_path):
+    """The plate 1.5 mm higher than the world file says (more than INCERTITUDE): the touch beside the hole
+    places the plate's model where the peg found it, so the loop sees the chamfer where it really is, and
+    the peg goes to the bottom of the real hole."""
+    report = run(EX / "goujon" / "goujon.lmo", tmp_path, displace=(("plaque", (0.0, 0.0, 1.5)),))
+    assert report.status == "ok", report.failure
+    touch = next(r for r in report.instructions if r.instr == "REALISER-C")
+    assert touch.line == 34  # (REALISER-C (bout-goujon SUR dessus-plaque))
+    plate, model = pose(report.true_final["plaque"]), pose(report.model_final["plaque"])
+    assert abs(plate.t[2] - model.t[2]) < 0.2, (plate.t, model.t)
+    peg = pose(report.true_final["goujon"])
+    assert abs(peg.apply([0, 0, -30])[2] - plate.apply([0, 0, -25])[2]) < 0.5  # at the bottom
