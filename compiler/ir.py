@@ -226,6 +226,7 @@ class MoveFrame(Motion):
     relations: tuple = ()  # RelRefs of the situation an absolute target after control flow solved
     anchor: str | None = None  # a solid that CORRIGER may correct: the target follows its model
     anchor_pose: Pose | None = None  # the anchor's pose the target was computed with (world)
+    contact_start: bool = False  # a contact's approach: the tool's pose where it starts is the contact's start
 
 
 @dataclass(frozen=True, eq=False)
@@ -295,8 +296,9 @@ class Contact(Motion):
     suivant: bool = False
     guards: tuple = ()  # GARDE: the primitive stops when one of these contacts is made (Guard)
     normal: np.ndarray | None = None  # the contact's plane, seen from the tool (unit, away): kept contacts slide on it
-    places: tuple = ()  # the solid of the contact's fixed side whose model the contact places (§4.3.2: TR1)
-    tool_in_fixed: Pose | None = None  # where the contact leaves the tool, in that solid's frame
+    places: tuple = ()  # the contact's fixed side (with what is assembled to it): the model the contact places
+    nominal: Pose | None = None  # the world motion the model expects of the contact, from where it starts
+    approach: bool = False  # it starts where its approach (the MoveFrame before it, ``contact_start``) starts
 
 
 @dataclass(frozen=True, eq=False)
@@ -465,8 +467,8 @@ def verify(program: Program) -> None:
                 raise IRError(f"{where}: direction not unit")
             if n.kind == "line-plane" and n.irot not in range(1, 7):
                 raise IRError(f"{where}: irot {n.irot}")
-            if n.places and (len(n.places) != 1 or n.places[0] not in names or n.tool_in_fixed is None):
-                raise IRError(f"{where}: a contact places one known solid, with the tool's pose in it")
+            if n.places and (any(s not in names or s in n.mover for s in n.places) or n.nominal is None):
+                raise IRError(f"{where}: a contact places known solids that do not move with it, by its nominal motion")
         if isinstance(n, Correct) and any(c not in names for c in n.corrects):
             raise IRError(f"{where}: CORRIGER corrects an unknown solid {n.corrects}")
         if isinstance(n, Gripper) and n.action not in ("OUVRIR", "FERMER"):
@@ -589,7 +591,9 @@ def _node(n: Node, indent: int) -> list[str]:
         via = f" via {len(n.via)}" if n.via else ""
         guards = " guards " + ",".join(f"{SENSORS[g.sensor]}>{_num(g.threshold)}" for g in n.guards) if n.guards else ""
         anchor = f" following {n.anchor}" if n.anchor is not None else ""
-        return [f"{head} {what}{extra}{anchor} {n.mode.lower()} speed {_num(n.speed)}{via}{guards}{line}{_solved(n)}"]
+        start = " starts contact" if n.contact_start else ""
+        return [f"{head} {what}{extra}{anchor} {n.mode.lower()} speed {_num(n.speed)}{via}{guards}{start}{line}"
+                f"{_solved(n)}"]
     if isinstance(n, MoveJoints):
         return [f"{head} {_vec(n.values)} speed {_num(n.speed)}{line}{_solved(n)}"]
     if isinstance(n, Gripper):

@@ -70,6 +70,7 @@ class Executor:
         ctl.listeners.append(lambda tool: self.model.place_tool(tool))
         self.vars: dict[str, object] = {}
         self.guard_active = False  # (GARDE-ACTIVE)
+        self.contact_start: Pose | None = None  # where the last approach of a contact started (x_MoveFrame)
         from lmobj.compiler.ir import feature_names
 
         ctl.start(feature_names(program) if recorder is not None else ())
@@ -262,6 +263,8 @@ class Executor:
 
     def x_MoveFrame(self, n: ir.MoveFrame) -> None:
         ctl = self.ctl
+        if n.contact_start:  # a contact's approach: the contact's motion is counted from here
+            self.contact_start = ctl.measured_tool()
         if n.target is not None:
             target = n.target
             if n.anchor is not None:  # where the anchor's model is now, not where it was (a correction)
@@ -319,7 +322,9 @@ class Executor:
             self.model.release()
 
     def x_Contact(self, n: ir.Contact) -> None:
-        """The contact primitive; under GARDE its guards are watched at every step and stop it."""
+        """The contact primitive; under GARDE its guards are watched at every step and stop it. A contact
+        made moves the model of what it ``places`` by the motion it found beyond its ``nominal`` one."""
+        start = self.contact_start if n.approach and self.contact_start is not None else self.ctl.measured_tool()
         try:
             with self.ctl.watching([(g.sensor, g.threshold) for g in n.guards]):
                 self.record.detail.update(primitives.contact(self.ctl, contact_spec(n)))
@@ -327,9 +332,12 @@ class Executor:
             self._stopped(n.guards, stop.fired)
             return
         self._stopped(n.guards, None)
-        for name in n.places:  # §4.3.2: the contact is made; its fixed side is where the tool found it
-            assert n.tool_in_fixed is not None  # ir.verify
-            self.model.poses[name.lower()] = concat(n.tool_in_fixed.inverse(), self.ctl.measured_tool())
+        if n.places:  # §4.3.2: the contact is made; its fixed side is where the mover found it
+            assert n.nominal is not None  # ir.verify
+            found = concat(n.nominal.inverse(), concat(start.inverse(), self.ctl.measured_tool()))
+            for name in n.places:
+                key = name.lower()
+                self.model.poses[key] = concat(self.model.poses[key], found)
 
     def x_Effort(self, n: ir.Effort) -> None:
         conditions = [(s, float(self.value(v))) for s, v in n.conditions]

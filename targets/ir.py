@@ -123,6 +123,8 @@ def node(n: ir.Node) -> JSON:
                     "target_frame_pose": pose(n.target_frame_pose),
                     "relations": [relation(r) for r in n.relations],
                     "anchor": n.anchor, "anchor_pose": pose(n.anchor_pose)})
+        if n.contact_start:
+            out["contact_start"] = True
     elif isinstance(n, ir.MoveJoints):
         out.update({"joints_deg": list(n.values), "speed": n.speed})
     elif isinstance(n, ir.Gripper):
@@ -142,7 +144,7 @@ def node(n: ir.Node) -> JSON:
         if n.normal is not None:
             out["normal"] = _v(n.normal)
         if n.places:
-            out.update({"places": list(n.places), "tool_in_fixed": pose(n.tool_in_fixed)})
+            out.update({"places": list(n.places), "nominal": pose(n.nominal), "approach": n.approach})
     elif isinstance(n, ir.Effort):
         out.update({"direction": _v(n.direction), "dis_max": n.dis_max,
                     "conditions": [{"sensor": ir.SENSORS[s], "above": expr(v)} for s, v in n.conditions]})
@@ -404,7 +406,7 @@ class _Reader:
                 guards=tuple(self.guard(g) for g in d["guards"]),
                 target_frame=d.get("target_frame"), target_frame_pose=self.pose(d.get("target_frame_pose")),
                 relations=tuple(self.relation(r) for r in d["relations"]), anchor=d.get("anchor"),
-                anchor_pose=self.pose(d.get("anchor_pose")), **kw)
+                anchor_pose=self.pose(d.get("anchor_pose")), contact_start=bool(d.get("contact_start", False)), **kw)
         if kind == "MoveJoints":
             return ir.MoveJoints(values=tuple(self.num(v) for v in d["joints_deg"]), speed=self.num(d["speed"]), **kw)
         if kind == "Gripper":
@@ -426,7 +428,8 @@ class _Reader:
                 maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]),
                 guards=tuple(self.guard(g) for g in d.get("guards", [])),
                 normal=None if d.get("normal") is None else self.unit(d["normal"]),
-                places=tuple(str(c) for c in d.get("places", [])), tool_in_fixed=self.pose(d.get("tool_in_fixed")),
+                places=tuple(str(c) for c in d.get("places", [])), nominal=self.pose(d.get("nominal")),
+                approach=bool(d.get("approach", False)),
                 **kw)
         if kind == "Effort":
             return ir.Effort(direction=self.vec(d["direction"]), dis_max=self.num(d["dis_max"]), conditions=tuple(

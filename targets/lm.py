@@ -271,6 +271,8 @@ class _Writer:
 
     def n_MoveFrame(self, n: ir.MoveFrame) -> None:
         self.settings(n.speed, n.mode)
+        if n.contact_start:  # a contact's approach: the contact's motion is counted from here
+            self.say(f"{self.var_scratch('pdep', D.FRAME)} := ROBOT ;")
         mobile = "ROBOT"
         fit = n.frame_in_tool
         if n.frame not in ("robot", self.program.tool_frame):
@@ -348,6 +350,9 @@ class _Writer:
 
     def n_Contact(self, n: ir.Contact) -> None:
         self.settings(ir.SPEED_FINE, "CARTESIEN")
+        start = self.var_scratch("pdep", D.FRAME) if n.places else None
+        if start and not n.approach:
+            self.say(f"{start} := ROBOT ;")
         direction = np.asarray(n.direction, float)
         k = int(np.argmax(np.abs(direction)))
         aligned = abs(abs(float(direction[k])) - 1.0) < SAME_DIRECTION
@@ -401,9 +406,11 @@ class _Writer:
         if armed:
             self.say(f"{self.guard_var()} := (iret = 2) ;")
         self.check(n, f"contact {n.solved.residuals[0][0] if n.solved and n.solved.residuals else n.kind}")
-        for name in n.places:  # the contact is made: its fixed side is where the tool found it
-            assert n.tool_in_fixed is not None  # ir.verify
-            placed = f"{self.solid(name)} := ROBOT * {transform(n.tool_in_fixed.inverse())}"
+        if n.places:  # the contact is made: its fixed side moves by what the mover found beyond its nominal motion
+            assert n.nominal is not None  # ir.verify
+            back = transform(n.nominal.inverse())
+            placed = " ; ".join(f"{self.solid(s)} := ROBOT * (INVERSE({start}) * ({back} * {self.solid(s)}))"
+                                for s in n.places)
             self.say(f"SI iret = 1 ALORS {placed} FINSI ;" if armed else f"{placed} ;")
 
     def n_Effort(self, n: ir.Effort) -> None:

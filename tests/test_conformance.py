@@ -77,7 +77,7 @@ def assert_conform(ir, lm) -> None:
 
 
 REPRESENTATIVE = sampled([  # the last in the default suite (goujon: the test below); all and more under -m slow
-    (EXAMPLES / "goujon" / "goujon.lmo", 0),  # the chamfer loop: TANTQUE, COND, CORRIGER, guards
+    (EXAMPLES / "goujon" / "goujon.lmo", 6),  # the chamfer loop: TANTQUE, COND, CORRIGER, guards
     (EXAMPLES / "annexe-a" / "planifie.lmo", 1),  # SUIVANT translations and rotations, MAINTENIR
     (HERE / "simplifie-incline.lmo", 0),  # a corner turned 35° and tilted 6°
     (HERE / "effort-supprimer.lmo", 1),  # EFFORT, SUPPRIMER-C, corrections in a loop and a COND, models
@@ -104,7 +104,7 @@ def test_goujon_lm_loop_converges_under_uncertainty_as_the_ir_does(tmp_path):
 
 
 def test_the_two_artifacts_command_the_same_setpoints(tmp_path):
-    """Seed 1 runs goujon's loop through eight corrections; the LM computes the plate's corrected frame
+    """Seed 1 runs goujon's loop through 37 corrections; the LM computes the plate's corrected frame
     (by the touch, then by each correction) and the targets on it by its own products, one ulp away from
     the IR executor's. Unrounded, that ulp grew to 0.30 mm / 0.32° at the end; at the controller's
     setpoint resolution both run alike."""

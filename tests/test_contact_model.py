@@ -75,27 +75,41 @@ def test_an_oblique_push_moves_along_its_direction_and_what_is_stacked_follows()
 
 
 def test_a_contact_places_its_fixed_side_and_targets_on_it_follow():
-    """§4.3.2 step 1 at run time: each contact of Annexe A names the corner it places (``places``) with
-    the tool's pose in the corner where the model leaves it; the move away after the release is written
-    relative to the corner (``anchor``); the LM says the same (``coin := ROBOT * t`` after each contact
-    function). The oblique push places nothing: where it ends is known only at run time."""
+    """§4.3.2 step 1 at run time: each contact of Annexe A names the corner it places (``places``) and
+    the motion the model expects of it (``nominal``: from where it starts, its approach's start for the
+    first, to where it ends); the move away after the release is written relative to the corner
+    (``anchor``); the LM says the same (``pdep := ROBOT`` where the contact starts, ``coin := ROBOT *
+    (INVERSE(pdep) * (n * coin))`` after its function). The oblique push places nothing: where it ends
+    is known only at run time."""
     from lmobj.compiler.geometry import Pose
 
     ir = ir_of(EXAMPLES / "annexe-a" / "simplifie.lmo")
     contacts = [n for n in nodes(ir["instructions"]) if n["node"] == "Contact"]
     assert [c["places"] for c in contacts] == [["coin"]] * 3
-    coin = ir["solids"]["coin"]
-    coin = Pose.from_quaternion(coin["quaternion"], coin["position"])
-    for c in contacts:
-        tool = Pose.from_quaternion(c["model_after"]["pince"]["quaternion"], c["model_after"]["pince"]["position"])
-        placed = Pose.from_quaternion(c["tool_in_fixed"]["quaternion"], c["tool_in_fixed"]["position"])
-        assert np.allclose(placed.matrix(), np.linalg.inv(coin.matrix()) @ tool.matrix(), atol=1e-8)
+    assert [c["approach"] for c in contacts] == [True, False, False]
+    moves = list(nodes(ir["instructions"]))
+    first = moves.index(contacts[0])
+    assert moves[first - 1]["node"] == "MoveFrame" and moves[first - 1]["contact_start"]  # its approach
+    for c, start in zip(contacts, [moves[first - 2]] + contacts[:2]):  # each counted from where it starts
+
+        def tool(n):
+            return Pose.from_quaternion(n["model_after"]["pince"]["quaternion"],
+                                        n["model_after"]["pince"]["position"]).matrix()
+
+        nominal = Pose.from_quaternion(c["nominal"]["quaternion"], c["nominal"]["position"]).matrix()
+        assert np.allclose(nominal @ tool(start), tool(c), atol=1e-8)
     away = [n for n in nodes(ir["instructions"]) if n["node"] == "MoveFrame"][-1]
     assert away["anchor"] == "coin"
     lm = compile_program(EXAMPLES / "annexe-a" / "simplifie.lmo", target="lm").output
-    assert lm.count("coin := ROBOT * ") == 3
+    assert lm.count("coin := ROBOT * (INVERSE(pdep) * (") == 3 and lm.count("pdep := ROBOT ;") == 3
     push = ir_of(CONF / "pousse-oblique.lmo")
     assert [n.get("places") for n in nodes(push["instructions"]) if n["node"] == "Contact"][1] is None
+    # nor does a turn about an imposed axis: it stops when the turning feature first touches (an edge's
+    # far end), which is not the pose of the relation (planifie's steps 3, 5 and 6)
+    planned = ir_of(EXAMPLES / "annexe-a" / "planifie.lmo")
+    assert [(n["rotation"] is not None, n.get("places")) for n in nodes(planned["instructions"])
+            if n["node"] == "Contact"] == [(False, ["coin"]), (True, None), (True, None), (False, ["coin"]),
+                                           (True, None), (False, ["coin"])]
 
 
 def above_the_corner(tmp_path: Path, *contacts: str) -> Path:

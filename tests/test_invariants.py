@@ -43,7 +43,7 @@ def contact(**kw) -> ir.Contact:
 
 
 def test_the_verifier_accepts_a_well_formed_program():
-    ir.verify(program(move(), contact(), contact(places=("table",), tool_in_fixed=Pose.identity()), ir.Gripper(instr="SAISIR", action="FERMER"),
+    ir.verify(program(move(), contact(), contact(places=("table",), nominal=Pose.identity()), ir.Gripper(instr="SAISIR", action="FERMER"),
                       ir.Bind(instr="SAISIR", obj="bloc", to="robot"),
                       ir.While(instr="TANTQUE", condition=ir.ETrue(), body=(contact(kind="line-plane", irot=3),)),
                       ir.Correct(instr="CORRIGER", mover=("robot",), direction=ir.ENum(1.0),
@@ -65,9 +65,9 @@ def test_the_verifier_accepts_a_well_formed_program():
     (contact(direction=np.array([0.0, 0.0, 2.0])), "direction not unit"),
     (contact(kind="line-plane", irot=None), "irot None"),
     (contact(kind="line-plane", irot=7), "irot 7"),
-    (contact(places=("table",)), "a contact places one known solid"),
-    (contact(places=("nowhere",), tool_in_fixed=Pose.identity()), "a contact places one known solid"),
-    (contact(places=("table", "table"), tool_in_fixed=Pose.identity()), "a contact places one known solid"),
+    (contact(places=("table",)), "a contact places known solids that do not move with it"),
+    (contact(places=("nowhere",), nominal=Pose.identity()), "a contact places known solids that do not move"),
+    (contact(places=("robot",), nominal=Pose.identity()), "a contact places known solids that do not move"),
     (ir.Correct(instr="CORRIGER", mover=("robot",), direction=ir.ENum(1.0), amplitude=ir.ENum(1.0),
                 corrects=("nowhere",)), "corrects an unknown solid"),
     (ir.Gripper(instr="SAISIR", action="SERRER"), "gripper SERRER"),

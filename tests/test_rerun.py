@@ -32,7 +32,7 @@ def runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("rrd")
     ok = record(EX / "annexe-a" / "simplifie.lmo", d / "ok.rrd", uncertainty=(1.0, 1.0), seed=3)
     failed = record(EX / "annexe-a" / "simplifie.lmo", d / "failed.rrd", displace=(("coin", (0, 0, -20)),))
-    peg = record(EX / "goujon" / "goujon.lmo", d / "peg.rrd", uncertainty=(1.0, 1.0), seed=0)
+    peg = record(EX / "goujon" / "goujon.lmo", d / "peg.rrd", uncertainty=(1.0, 1.0), seed=6)  # 3 corrections
     assert ok.status == "ok" and failed.status == "failed" and peg.status == "ok"
     with no_analytics(), rr.server.Server(host="127.0.0.1", datasets={"ok": [str(d / "ok.rrd")], "failed": [str(d / "failed.rrd")],
                                                       "peg": [str(d / "peg.rrd")]}) as server:

@@ -60,9 +60,9 @@ def test_annexe_a_ends_in_the_corner(program, uncertainty, seed, tmp_path):
     assert dist < 0.5 and ang < 0.5, (dist, ang)
 
 
-@pytest.mark.parametrize("seed,corrected", sampled([(0, True), (2, False), (3, True)], lambda v: v[0] != 3))
+@pytest.mark.parametrize("seed,corrected", sampled([(6, True), (2, False), (3, True)], lambda v: v[0] != 3))
 def test_goujon_inserts_the_peg_under_uncertainty(seed, corrected, tmp_path):
-    """Seeds 0 and 3 put the peg on the chamfer (it is corrected); seed 2 close enough to go in at once."""
+    """Seeds 6 and 3 put the peg on the chamfer (it is corrected); seed 2 close enough to go in at once."""
     report = run(EX / "goujon" / "goujon.lmo", tmp_path, uncertainty=(1.0, 1.0), seed=seed)
     assert report.status == "ok", report.failure
     corrections = [r for r in report.instructions if r.instr == "CORRIGER" and r.outcome == "ok"]
@@ -472,3 +472,30 @@ def test_goujon_finds_a_raised_plate_by_touching_it(tmp_path):
     assert abs(plate.t[2] - model.t[2]) < 0.2, (plate.t, model.t)
     peg = pose(report.true_final["goujon"])
     assert abs(peg.apply([0, 0, -30])[2] - plate.apply([0, 0, -25])[2]) < 0.5  # at the bottom
+
+
+def test_a_contact_places_what_is_assembled_to_what_it_touched(tmp_path):
+    """A cap ASSEMBLER-ed to a block on a pedestal 1.5 mm lower than modelled: the touch of the block's top
+    places the block and the cap, so the cap's relation to the block is true just after it and the move
+    above the cap goes above the real cap (before, the cap's model stayed 1.5 mm off, its VRF was false)."""
+    report = run(ROOT / "tests" / "contact" / "assemble.lmo", tmp_path, displace=(("socle", (0.0, 0.0, -1.5)),))
+    assert report.status == "ok", report.failure
+    assert [r.outcome for r in report.instructions if r.instr == "VRF-SITUATION"] == ["true"]
+    for solid in ("bloc", "chapeau"):
+        dist, ang = error(pose(report.model_final[solid]), pose(report.true_final[solid]))
+        assert dist < 0.2 and ang < 0.1, (solid, dist, ang)
+    above = pose(report.true_final["pince"]).t - pose(report.true_final["chapeau"]).t
+    assert np.linalg.norm(above - [0.0, 0.0, 40.0]) < 0.3, above
+
+
+def test_planifie_leaves_the_corner_where_it_is(tmp_path):
+    """planifie's third step turns the cube about an imposed axis until its edge meets the floor: the turn
+    stops when the edge's far end touches, 0.9° short of the edge lying flat. Such a contact does not place
+    the corner: placed, the corner's model turned 1.2° and the move away after the release went 2.3 mm off."""
+    report = run(EX / "annexe-a" / "planifie.lmo", tmp_path)
+    assert report.status == "ok", report.failure
+    dist, ang = error(pose(report.model_final["coin"]), pose(report.true_final["coin"]))
+    assert dist < 0.2 and ang < 0.1, (dist, ang)
+    away = json.loads(compile_program(EX / "annexe-a" / "planifie.lmo", target="ir").output)["final_model"]["pince"]
+    dist, ang = error(pose(report.true_final["pince"]), pose(away))
+    assert dist < 0.2 and ang < 0.1, (dist, ang)

@@ -11,7 +11,7 @@ move; GARDE guards every motion of the instruction.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -189,9 +189,13 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
         start, rest = tool0, None
     normal = contact.plane_seen(rel, tool0)[0] if kept_triples else None  # direct: ``start`` is ``tool0``
     fixed = cx.owner(list(cx.sides(ins.contact))[index][2])
-    out.append(primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
-                                            known, rest, garde, normal, path, fixed)))
-    return out
+    node = primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
+                                        known, rest, garde, normal, path, fixed))
+    if node.approach:  # the contact's motion is counted from where its approach starts
+        move = out[-1]
+        assert isinstance(move, ir.MoveFrame)  # the approach, made above
+        out[-1] = replace(move, contact_start=True)
+    return out + [node]
 
 
 def _step_relations(cx: Lowering, ins: ast.RealiserC, before: list, *,
@@ -352,7 +356,7 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
     assert normal is not None  # the plane's: a contact relates a plane (a face) with something
     oblique = p.rotation is None and contact.oblique(start.R @ sought, normal)
     solved = _update_model(cx, p, motion, rest, oblique)
-    places = _places(cx, p.fixed)
+    places = _places(cx, p)
     return ir.Contact(kind=contact.PRIMITIVE_KIND[rel.type], direction=seek, axis=k_axis, sensor=k_axis,
                       threshold=threshold, dis_max=dis_max, eps=EPS, irot=contact.irot(rel, a_start, start, k_axis),
                       rotation_frame=rotation_frame, rotation=rot_axis, rotation_point=rot_point,
@@ -361,19 +365,25 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
                       model_after=cx.model_after() if cx.model.tool is not None else None, **places, **cx.kw(ins))
 
 
-def _places(cx: Lowering, fixed: str | None) -> dict:
+def _places(cx: Lowering, p: Primitive) -> dict:
     """§4.3.2 step 1: TR1 updates the model once the contact is made. The mover's pose is measured at
-    run time, so the contact places the model of its fixed side: the tool is, in that solid's frame,
-    where the contact leaves it here (``tool_in_fixed``). Only when that pose is known now (not after
-    an oblique push, whose end depends on where the contact is found); the solid's pose here becomes
-    its last known one, and absolute targets on it follow it (``anchor``)."""
-    if fixed is None or fixed in cx.model.mover_keys() or cx.model.tool is None or cx.model.mover_floating:
+    run time, so the contact places the model of its fixed side (and of what is assembled to it): that
+    model moves by the difference between the motion the mover really made, from where the contact
+    starts (its approach's start, if it has one) to where it ends, and the motion the model expects
+    (``nominal``) — what the sensor found, as CORRIGER's correction is. Only when both ends are known
+    here (not from a pose known only at run time, nor after an oblique push, whose end depends on where
+    the contact is found), and not for a turn about an imposed axis (SUIVANT's rotation: it stops when
+    the turning feature first touches, an edge's far end, which is not the relation's pose: planifie's
+    corner turned 1.2° in the model). Those solids' poses here become their last known ones, and
+    absolute targets on them follow them (``anchor``)."""
+    if p.fixed is None or not p.known or cx.model.tool is None or cx.model.mover_floating or p.rotation is not None:
         return {}
-    pose = cx.model.pose(fixed)
-    if pose is None:
+    group = sorted(k for k in cx.model.group_of(p.fixed) if cx.model.poses.get(k) is not None)
+    if not group or set(group) & set(cx.model.mover_keys()):
         return {}
-    cx.model.floating = cx.model.floating | {fixed}
-    return {"places": (cx.model.names[fixed],), "tool_in_fixed": concat(cx.model.tool, pose.inverse())}
+    cx.model.floating = cx.model.floating | frozenset(group)
+    return {"places": tuple(cx.model.names[k] for k in group), "nominal": concat(p.tool0.inverse(), cx.model.tool),
+            "approach": p.rest is not None}
 
 
 def _starts(start: Pose, path: tuple) -> list[Pose]:
