@@ -296,6 +296,7 @@ class Contact(Motion):
     suivant: bool = False
     guards: tuple = ()  # GARDE: the primitive stops when one of these contacts is made (Guard)
     normal: np.ndarray | None = None  # the contact's plane, seen from the tool (unit, away): kept contacts slide on it
+    sought: int = 0  # which relation of the contact situation it makes (the others placed the approach, or come after)
     places: tuple = ()  # the contact's fixed side (with what is assembled to it): the model the contact places
     nominal: Pose | None = None  # the world motion the model expects of the contact, from where it starts
     approach: bool = False  # it starts where its approach (the MoveFrame before it, ``contact_start``) starts

@@ -178,16 +178,11 @@ class _Checker:
 
     # -- control flow ----------------------------------------------------------------------------
     def block(self, nodes, state: _State) -> _State:
-        previous = None
-        index = 0
         for n in nodes:
-            if isinstance(n, ir.Contact):  # the k-th contact node of an instruction senses its k-th relation
-                index = index + 1 if previous is not None and previous.span == n.span else 0
-                previous = n
-            state = self.node(n, state, index)
+            state = self.node(n, state)
         return state
 
-    def node(self, n: ir.Node, st: _State, index: int = 0) -> _State:
+    def node(self, n: ir.Node, st: _State) -> _State:
         if isinstance(n, ir.While):
             # the head: the state after one quiet pass, joined with the entry. A loop met in a quiet
             # pass stops there (its own head would take a second pass, and so on for every level of
@@ -212,7 +207,7 @@ class _Checker:
         if isinstance(n, ir.MoveJoints):
             return self.move_joints(n, st)
         if isinstance(n, ir.Contact):
-            self.contact(n, st, index)
+            self.contact(n, st)
             return self.fine_motion(n, st, "where the contact leaves the tool")
         if isinstance(n, ir.BreakContact):
             return self.fine_motion(n, st, "where SUPPRIMER-C leaves the tool")
@@ -413,7 +408,7 @@ class _Checker:
                  "(LIBRE moves follow the joints' interpolation, CARTESIEN ones the straight line)")
 
     # -- contacts (E953, W951, W952) ---------------------------------------------------------------
-    def contact(self, n: ir.Contact, st: _State, index: int) -> None:
+    def contact(self, n: ir.Contact, st: _State) -> None:
         if n.rotation is not None:
             bound = max(DISMAX_FACTOR * math.radians(self.inc_deg), math.radians(DISMAX_MIN_DEG))
             if n.dis_max > bound + SMALL_ROTATION_RAD:
@@ -446,7 +441,7 @@ class _Checker:
             if sides is None:
                 continue
             moving, fixed = sides
-            if k == index and n.rotation is None and st.tool is not None:
+            if k == n.sought and n.rotation is None and st.tool is not None:
                 self._direction(n, st, rel, moving, fixed)
             if after is not None:
                 self._landing(n, st, after, rel, moving, fixed)

@@ -140,7 +140,7 @@ def node(n: ir.Node) -> JSON:
             "irot": n.irot, "rotation_frame": _v(n.rotation_frame), "moment_limit": n.moment_limit,
             "rotation": None if n.rotation is None else {"axis": _v(n.rotation), "point": _v(n.rotation_point)},
             "maintained": [maintained(m) for m in n.maintained], "suivant": n.suivant,
-            "guards": [guard(g) for g in n.guards]})
+            "guards": [guard(g) for g in n.guards], "sought": n.sought})
         if n.normal is not None:
             out["normal"] = _v(n.normal)
         if n.places:
@@ -428,6 +428,7 @@ class _Reader:
                 maintained=tuple(self.maintained(m) for m in d["maintained"]), suivant=bool(d["suivant"]),
                 guards=tuple(self.guard(g) for g in d.get("guards", [])),
                 normal=None if d.get("normal") is None else self.unit(d["normal"]),
+                sought=int(d.get("sought", 0)),
                 places=tuple(str(c) for c in d.get("places", [])), nominal=self.pose(d.get("nominal")),
                 approach=bool(d.get("approach", False)),
                 **kw)

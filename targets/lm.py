@@ -405,7 +405,8 @@ class _Writer:
                     self.say(f"iret := contact{'xyz'[k]}({frame}, {seuil}, {dismax}) ;")
         if armed:
             self.say(f"{self.guard_var()} := (iret = 2) ;")
-        self.check(n, f"contact {n.solved.residuals[0][0] if n.solved and n.solved.residuals else n.kind}")
+        sought = n.solved.residuals[n.sought][0] if n.solved and len(n.solved.residuals) > n.sought else n.kind
+        self.check(n, f"contact {sought}")
         if n.places:  # the contact is made: its fixed side moves by what the mover found beyond its nominal motion
             assert n.nominal is not None  # ir.verify
             back = transform(n.nominal.inverse())

@@ -134,6 +134,17 @@ def test_several_contact_relations_are_sought_in_turn(tmp_path):
         assert all(r["distance_mm"] < 1e-6 for r in c["residuals"])
 
 
+def test_each_contact_of_a_guarded_instruction_is_checked_and_named_as_its_own_relation():
+    """Under GARDE the second contact of ``((face-F1 SUR dessus) (face-butee SUR face-avant))`` runs inside
+    the clause that follows the guard: it is still the stop's (``sought``), so no W951 is said of the
+    table's relation along the stop's direction, and the LM's failure names the stop (both were the
+    table's: a tester's find)."""
+    ir = ir_of(HERE / "garde-deux.lmo")
+    assert [n["sought"] for n in nodes(ir["instructions"]) if n["node"] == "Contact"] == [0, 1]
+    lm = compile_program(HERE / "garde-deux.lmo", target="lm").output
+    assert "ECHEC(8, 'contact (face-F1 SUR dessus)')" in lm and "ECHEC(8, 'contact (face-butee SUR face-avant)')" in lm
+
+
 def test_a_contact_the_kept_ones_forbid_is_an_error(tmp_path):
     path = above_the_corner(tmp_path, "(REALISER-C (face-F1 SUR face-B1))",
                             "(REALISER-C (face-F3 SUR face-B1) (MAINTENIR (face-F1 SUR face-B1)))")

@@ -138,6 +138,7 @@ class Primitive:
     normal: np.ndarray | None = None  # the contact's plane seen from ``start`` (with contacts to keep)
     path: tuple = ()  # the guarded move the primitive may start anywhere on (its poses: start, VIA, end)
     fixed: str | None = None  # the solid of the contact's fixed side
+    sought: int = 0  # the index of ``rel`` in the contact situation
 
 
 def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, approach: bool) -> list:
@@ -190,7 +191,7 @@ def contact_step(cx: Lowering, ins: ast.RealiserC, index: int, before: list, *, 
     normal = contact.plane_seen(rel, tool0)[0] if kept_triples else None  # direct: ``start`` is ``tool0``
     fixed = cx.owner(list(cx.sides(ins.contact))[index][2])
     node = primitive(cx, ins, Primitive(rel, rels + kept, sol, tool0, start, seek, rotation, kept_triples,
-                                        known, rest, garde, normal, path, fixed))
+                                        known, rest, garde, normal, path, fixed, index))
     if node.approach:  # the contact's motion is counted from where its approach starts
         move = out[-1]
         assert isinstance(move, ir.MoveFrame)  # the approach, made above
@@ -361,7 +362,7 @@ def primitive(cx: Lowering, ins: ast.RealiserC, p: Primitive) -> ir.Contact:
                       threshold=threshold, dis_max=dis_max, eps=EPS, irot=contact.irot(rel, a_start, start, k_axis),
                       rotation_frame=rotation_frame, rotation=rot_axis, rotation_point=rot_point,
                       moment_limit=MOMENT, maintained=p.maintained, suivant=ins.suivant is not None,
-                      guards=p.guards, normal=p.normal, mover=cx.mover_names(), solved=solved,
+                      guards=p.guards, normal=p.normal, sought=p.sought, mover=cx.mover_names(), solved=solved,
                       model_after=cx.model_after() if cx.model.tool is not None else None, **places, **cx.kw(ins))
 
 
