@@ -468,6 +468,8 @@ def verify(program: Program) -> None:
                 raise IRError(f"{where}: direction not unit")
             if n.kind == "line-plane" and n.irot not in range(1, 7):
                 raise IRError(f"{where}: irot {n.irot}")
+            if n.sought < 0:
+                raise IRError(f"{where}: sought {n.sought}")
             if n.places and (any(s not in names or s in n.mover for s in n.places) or n.nominal is None):
                 raise IRError(f"{where}: a contact places known solids that do not move with it, by its nominal motion")
         if isinstance(n, Correct) and any(c not in names for c in n.corrects):

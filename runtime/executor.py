@@ -7,8 +7,8 @@
   *measured* one at every reading, so the held object's model follows the robot (its grasp is the
   model's, taken at LIER); solids that do not move keep their model pose, except those a ``Correct``
   node names (``corrects``): their model moves with the correction (the sensor found them there),
-  and the one a ``Contact`` places once made (``places``): the tool is, in that solid's frame, where the
-  compiler's model leaves it (§4.3.2 step 1).
+  and those a ``Contact`` places once made (``places``): they move by the mover's measured motion over
+  the contact against the ``nominal`` one (§4.3.2 step 1: what the contact found).
   VRF-SITUATION, run-time solves and the history are computed on it; an absolute target ``anchor``-ed
   to a solid follows that solid's model.
 - Every node is one or a few of the controller's instructions, the same the LM program of the node
@@ -337,7 +337,8 @@ class Executor:
             found = concat(n.nominal.inverse(), concat(start.inverse(), self.ctl.measured_tool()))
             for name in n.places:
                 key = name.lower()
-                self.model.poses[key] = concat(self.model.poses[key], found)
+                if self.model.poses.get(key) is not None:
+                    self.model.poses[key] = concat(self.model.poses[key], found)
 
     def x_Effort(self, n: ir.Effort) -> None:
         conditions = [(s, float(self.value(v))) for s, v in n.conditions]

@@ -65,6 +65,7 @@ def test_the_verifier_accepts_a_well_formed_program():
     (contact(direction=np.array([0.0, 0.0, 2.0])), "direction not unit"),
     (contact(kind="line-plane", irot=None), "irot None"),
     (contact(kind="line-plane", irot=7), "irot 7"),
+    (contact(sought=-1), "sought -1"),
     (contact(places=("table",)), "a contact places known solids that do not move with it"),
     (contact(places=("nowhere",), nominal=Pose.identity()), "a contact places known solids that do not move"),
     (contact(places=("robot",), nominal=Pose.identity()), "a contact places known solids that do not move"),
