@@ -10,7 +10,8 @@ the same controller instructions, in the same order, with the same parameters. I
 - a ``CORRIGER`` that corrects the model of its fixed side writes that correction (``f := ROBOT *
   (INVERSE(avant) * f)``), and absolute targets on a corrected solid are written relative to its frame
   (``DEPLACER ROBOT A f * t``), so that they follow it; a contact that places its fixed side's model
-  writes ``f := ROBOT * t`` after the contact function;
+  keeps ``pdep := ROBOT`` where it starts and writes ``f := ROBOT * (INVERSE(pdep) * (n * f))`` after
+  the contact function (``n``: the inverse of the motion the model expects);
 - maintained plane and line contacts turn about the rotation frame the IR gives, like the free ones.
 
 Where LM cannot say what the IR does the target refuses with a diagnostic: E901 for a run-time solve,

@@ -90,14 +90,12 @@ def test_a_contact_places_its_fixed_side_and_targets_on_it_follow():
     moves = list(nodes(ir["instructions"]))
     first = moves.index(contacts[0])
     assert moves[first - 1]["node"] == "MoveFrame" and moves[first - 1]["contact_start"]  # its approach
+    def matrix(p: dict) -> np.ndarray:
+        return Pose.from_quaternion(p["quaternion"], p["position"]).matrix()
+
     for c, start in zip(contacts, [moves[first - 2]] + contacts[:2]):  # each counted from where it starts
-
-        def tool(n):
-            return Pose.from_quaternion(n["model_after"]["pince"]["quaternion"],
-                                        n["model_after"]["pince"]["position"]).matrix()
-
-        nominal = Pose.from_quaternion(c["nominal"]["quaternion"], c["nominal"]["position"]).matrix()
-        assert np.allclose(nominal @ tool(start), tool(c), atol=1e-8)
+        assert np.allclose(matrix(c["nominal"]) @ matrix(start["model_after"]["pince"]),
+                           matrix(c["model_after"]["pince"]), atol=1e-8)
     away = [n for n in nodes(ir["instructions"]) if n["node"] == "MoveFrame"][-1]
     assert away["anchor"] == "coin"
     lm = compile_program(EXAMPLES / "annexe-a" / "simplifie.lmo", target="lm").output

@@ -449,7 +449,7 @@ def test_a_transfer_that_pushes_a_loose_part_fails(tmp_path, target):
 def test_a_contact_places_the_model_of_what_it_touched(tmp_path):
     """§4.3.2 step 1: once made, the contact holds in the model too. The corner is 1.5 mm lower and 0.8 mm
     further along x than the model says; the three contacts find it, so the corner's run-time model is
-    where the corner really is, up to how far the 15 N contacts press into it (0.22 mm; before, it stayed
+    where the corner really is, up to how far the 15 N contacts press into it (0.20 mm; before, it stayed
     where the world file puts it, 1.7 mm off), and the move away after the release follows it."""
     report = run(EX / "annexe-a" / "simplifie.lmo", tmp_path, displace=(("coin", (0.8, 0.0, -1.5)),))
     assert report.status == "ok", report.failure

@@ -98,7 +98,8 @@ def reach(cx: Lowering, sit, ins, *, speed: float, mode: str, via=None, garde=No
     if via_poses or cx.fixed_keys(sit) & cx.model.floating:
         # an absolute target (LM's DEPLACER r A r2 VIA …); on a solid the run may find elsewhere (placed by
         # a contact, corrected) it follows that solid's model: the contact or the correction left the
-        # mover, relative to it, where the model says, so this is the pose a run-time solve would find
+        # mover, relative to it, where the model says (up to what the mover was off before), so this is
+        # the pose a run-time solve would find
         anchor = _anchor(cx, sit)
         cx.model.move(sol.motion.pose())
         return [ir.MoveFrame(frame="robot", target=target, mode=mode, speed=speed, via=via_poses, guards=guards,
